@@ -1,0 +1,16 @@
+// Small helpers shared by the subcommands: validated env and viewpoint options.
+#pragma once
+
+#include <string>
+
+#include "sim/env.hpp"
+#include "sim/viewpoint.hpp"
+
+namespace sb::bench {
+
+std::string checked_env(const std::string& env);            // throws UsageError for unknown envs
+sim::Viewpoint checked_view(const std::string& spec);       // throws UsageError for bad specs
+// A random policy's action: uniform in [-1, 1] for each motor dimension, no camera motion.
+sim::Action random_motor_action(sim::Rng& rng);
+
+}  // namespace sb::bench

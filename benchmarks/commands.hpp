@@ -1,0 +1,12 @@
+// Each subcommand of `sensorbench` lives in its own cmd_*.cpp and adds itself to the app here.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace sb::bench {
+
+void add_views_command(CLI::App& app);
+void add_render_command(CLI::App& app);
+void add_bench_env_command(CLI::App& app);
+
+}  // namespace sb::bench

@@ -1,0 +1,46 @@
+// sensorbench: one binary, one subcommand per job. Usage errors exit 2 with one line on stderr.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "benchmarks/cli_error.hpp"
+#include "benchmarks/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"sensorbench: third-person visual imitation with active camera control (SENSOR on Bullet)"};
+  app.require_subcommand(1);
+  sb::bench::add_views_command(app);
+  sb::bench::add_render_command(app);
+  sb::bench::add_bench_env_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << app.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << app.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    // Subcommand --help arrives here too (CLI11 raises it from the subcommand).
+    if (e.get_exit_code() == 0) {
+      for (const CLI::App* sub : app.get_subcommands()) {
+        std::cout << sub->help();
+        return 0;
+      }
+      std::cout << app.help();
+      return 0;
+    }
+    std::cerr << "sensorbench: error: " << e.what() << " (see --help)\n";
+    return 2;
+  } catch (const sb::bench::UsageError& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "sensorbench: failed: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
