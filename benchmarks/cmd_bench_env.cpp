@@ -20,6 +20,8 @@ struct BenchEnvOptions {
   int steps = 20000;
   int repeats = 1;
   int size = 64;
+  int supersample = sim::RenderOptions{}.supersample;
+  bool reflection = true;
   bool json = false;
 };
 
@@ -55,6 +57,8 @@ void run_bench_env(const BenchEnvOptions& o) {
   cfg.start_view = view;
   cfg.action_repeat = 1;  // one render per control step
   cfg.render_options.width = cfg.render_options.height = o.size;
+  cfg.render_options.supersample = o.supersample;
+  cfg.render_options.reflection = o.reflection;
   sim::EnvConfig physics_cfg = cfg;
   physics_cfg.render = false;
   sim::Env physics_env(physics_cfg), render_env(cfg);
@@ -108,6 +112,8 @@ void add_bench_env_command(CLI::App& app) {
   cmd->add_option("--steps", opts->steps, "control steps per measurement")->capture_default_str()->check(CLI::Range(1, 100000000));
   cmd->add_option("--repeats", opts->repeats, "measurements; the median is reported")->capture_default_str()->check(CLI::Range(1, 100));
   cmd->add_option("--size", opts->size, "image size in pixels")->capture_default_str()->check(CLI::Range(8, 1024));
+  cmd->add_option("--supersample", opts->supersample, "anti-aliasing: render s x s samples per pixel")->capture_default_str()->check(CLI::Range(1, 4));
+  cmd->add_flag("!--no-reflection", opts->reflection, "skip the floor reflection");
   cmd->add_flag("--json", opts->json, "print one JSON object as the last line");
   cmd->callback([opts] { run_bench_env(*opts); });
 }

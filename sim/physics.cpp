@@ -91,13 +91,14 @@ void PlanarPhysics::reset(const Eigen::VectorXd& q, const Eigen::VectorXd& qd) {
   world.getPairCache()->setOverlapFilterCallback(&w->filter);
   world.getDispatchInfo().m_deterministicOverlappingPairs = true;
   btContactSolverInfo& info = world.getSolverInfo();
-  info.m_numIterations = 50;  // default 10 is soft and jittery on an articulated chain
+  info.m_numIterations = 30;  // default 10 is soft and jittery; 50 costs 35% more physics time
   info.m_erp = 0.2;
   info.m_erp2 = 0.2;
   info.m_frictionERP = 0.2;
   info.m_globalCfm = 0.0;
   info.m_splitImpulse = false;  // not implemented for multibodies: limit corrections would be lost
   info.m_restitution = 0.0;
+  info.m_leastSquaresResidualThreshold = 1e-7;  // stop iterating once converged
   // m_solverMode keeps the constructor's SOLVER_USE_2_FRICTION_DIRECTIONS (needed for x friction).
 
   w->ground.setCollisionShape(&w->ground_shape);

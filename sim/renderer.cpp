@@ -117,7 +117,7 @@ struct Renderer::Impl {
   GLuint capsule_list(double radius, double length) {
     const std::pair<long, long> key{std::lround(radius * 1e6), std::lround(length * 1e6)};
     if (auto it = capsule_lists.find(key); it != capsule_lists.end()) return it->second;
-    constexpr int kSlices = 16, kRings = 4;  // per hemisphere
+    constexpr int kSlices = 8, kRings = 2;  // per hemisphere; a capsule spans a few pixels at 64x64
     const double hl = length / 2;
     // Profile from the bottom pole to the top pole; the equator appears twice (cylinder).
     std::vector<std::pair<double, double>> profile;  // (latitude, z offset)
@@ -146,7 +146,7 @@ struct Renderer::Impl {
   void build_static_resources() {
     // Sky: a sphere around the eye with per-vertex gradient colours; it moves with the eye,
     // so its colour depends only on the view direction, like MuJoCo's skybox.
-    constexpr int kStacks = 24, kSlices = 24;
+    constexpr int kStacks = 12, kSlices = 12;
     sky_list = gl.glGenLists(1);
     gl.glNewList(sky_list, GL_COMPILE);
     for (int i = 0; i < kStacks; ++i) {
@@ -341,21 +341,32 @@ void Renderer::render(const Scene& scene, const CameraFrame& camera, Image& out)
   im.draw_robot(scene);
   gl.glFinish();
 
-  // Average s x s blocks into the RGB output.
+  // Average s x s blocks into the RGB output (a plain RGBA -> RGB copy when s = 1).
   const int s = options_.supersample;
   out.width = options_.width;
   out.height = options_.height;
   out.rgb.resize(static_cast<std::size_t>(out.width) * out.height * 3);
+  const std::uint8_t* src = im.framebuffer.data();
+  std::uint8_t* dst = out.rgb.data();
+  if (s == 1) {
+    const std::size_t n = static_cast<std::size_t>(out.width) * out.height;
+    for (std::size_t i = 0; i < n; ++i) {
+      dst[3 * i] = src[4 * i];
+      dst[3 * i + 1] = src[4 * i + 1];
+      dst[3 * i + 2] = src[4 * i + 2];
+    }
+    return;
+  }
   const int n = s * s;
   for (int y = 0; y < out.height; ++y)
     for (int x = 0; x < out.width; ++x)
       for (int c = 0; c < 3; ++c) {
         int sum = 0;
         for (int dy = 0; dy < s; ++dy) {
-          const std::uint8_t* row = im.framebuffer.data() + (static_cast<std::size_t>(y * s + dy) * im.fb_width + x * s) * 4 + c;
+          const std::uint8_t* row = src + (static_cast<std::size_t>(y * s + dy) * im.fb_width + x * s) * 4 + c;
           for (int dx = 0; dx < s; ++dx) sum += row[dx * 4];
         }
-        out.rgb[(static_cast<std::size_t>(y) * out.width + x) * 3 + c] = static_cast<std::uint8_t>((sum + n / 2) / n);
+        dst[(static_cast<std::size_t>(y) * out.width + x) * 3 + c] = static_cast<std::uint8_t>((sum + n / 2) / n);
       }
 }
 

@@ -17,7 +17,9 @@ struct RenderOptions {
   int width = 64;
   int height = 64;
   // Anti-aliasing by supersampling: draw at (s*width) x (s*height), then average s x s blocks.
-  int supersample = 2;
+  // Off by default: s = 2 costs ~140 us a frame in llvmpipe, which breaks the 3,000 steps/s
+  // budget (README, Speed).
+  int supersample = 1;
   bool reflection = true;  // MuJoCo's floor reflectance 0.2
   double fovy_deg = 45.0;
 };

@@ -101,6 +101,13 @@ CameraFrame camera_frame(const Viewpoint& v, const Eigen::Vector3d& lookat) {
   return f;
 }
 
+Eigen::Vector2d project_to_pixel(const CameraFrame& c, const Eigen::Vector3d& p, int width, int height, double fovy_deg) {
+  const double focal = 0.5 * height / std::tan(fovy_deg * std::numbers::pi / 360.0);
+  const Eigen::Vector3d rel = p - c.eye;
+  const double depth = rel.dot(c.forward);
+  return {(width - 1) / 2.0 + focal * rel.dot(c.right) / depth, (height - 1) / 2.0 - focal * rel.dot(c.up) / depth};
+}
+
 double viewpoint_error(const Viewpoint& v, const Viewpoint& t, const SensorRanges& r) {
   const double dd = (v.d - t.d) / (r.d_max - r.d_min);
   const double da = (v.a - t.a) / (r.a_max - r.a_min);

@@ -52,6 +52,11 @@ struct CameraFrame {
 };
 CameraFrame camera_frame(const Viewpoint& v, const Eigen::Vector3d& lookat);
 
+// Pixel coordinates (column, row from the top, pixel centres at integers) of a world point, for
+// a pinhole camera with vertical field of view `fovy_deg` (dm_control's Camera.matrices).
+Eigen::Vector2d project_to_pixel(const CameraFrame& camera, const Eigen::Vector3d& point, int width, int height,
+                                 double fovy_deg = 45.0);
+
 // Normalised distance between two sensor states: each coordinate divided by its range width,
 // then the Euclidean norm (0 = same pose, 1 = one full range apart).
 double viewpoint_error(const Viewpoint& v, const Viewpoint& target = kExpertView,

@@ -1,5 +1,5 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
-add_executable(sim_tests test_tolerance.cpp test_viewpoint.cpp)
-target_link_libraries(sim_tests PRIVATE sb_sim GTest::gtest_main)
+add_executable(sim_tests test_tolerance.cpp test_viewpoint.cpp test_physics.cpp test_env.cpp)
+target_link_libraries(sim_tests PRIVATE sb_sim GTest::gtest_main PkgConfig::OSMESA)
 gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60)

@@ -73,3 +73,14 @@ TEST(Camera, ClipAndError) {
   EXPECT_DOUBLE_EQ(viewpoint_error(kExpertView), 0.0);
   EXPECT_NEAR(viewpoint_error({5, 60, -20}), std::sqrt(0.2 * 0.2 + (30.0 / 180) * (30.0 / 180) + (25.0 / 90) * (25.0 / 90)), 1e-12);
 }
+
+TEST(Camera, ProjectionOraclesAtExpertView) {
+  // sim.md 4.2: 64x64, fovy 45, (3, 90, -45).
+  const Eigen::Vector3d L(0, 0, 1.3);
+  const CameraFrame f = camera_frame(kExpertView, L);
+  auto near = [](Eigen::Vector2d a, double col, double row) { return std::abs(a.x() - col) < 0.01 && std::abs(a.y() - row) < 0.01; };
+  EXPECT_TRUE(near(project_to_pixel(f, L, 64, 64), 31.5, 31.5));
+  EXPECT_TRUE(near(project_to_pixel(f, L + Eigen::Vector3d(1, 0, 0), 64, 64), 57.25, 31.5));
+  EXPECT_TRUE(near(project_to_pixel(f, L + Eigen::Vector3d(0, 0, 1), 64, 64), 31.5, 7.68));
+  EXPECT_TRUE(near(project_to_pixel(f, L + Eigen::Vector3d(0, 1, 0), 64, 64), 31.5, 16.76));
+}
