@@ -21,9 +21,15 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Torch REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+# jemalloc with decay off halves world-model update times (deps.md P2b); Debian ships only
+# the runtime library, so link it by path.
+find_library(JEMALLOC_LIBRARY NAMES jemalloc libjemalloc.so.2 PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE})
 
 enable_testing()
 
 add_subdirectory(sim)
+add_subdirectory(agents)
 add_subdirectory(benchmarks)
 add_subdirectory(tests)

@@ -8,5 +8,10 @@ namespace sb::bench {
 void add_views_command(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_bench_env_command(CLI::App& app);
+void add_train_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
+void add_demos_command(CLI::App& app);
+void add_methods_command(CLI::App& app);
+void add_plot_command(CLI::App& app);
 
 }  // namespace sb::bench

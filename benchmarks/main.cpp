@@ -3,6 +3,11 @@
 #include <cstdio>
 #include <iostream>
 
+// jemalloc (linked into this binary) with decay off: big activations stay mapped between
+// updates instead of being faulted in again (deps.md P2b).
+extern "C" const char* malloc_conf;
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
+
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 
@@ -12,6 +17,11 @@ int main(int argc, char** argv) {
   sb::bench::add_views_command(app);
   sb::bench::add_render_command(app);
   sb::bench::add_bench_env_command(app);
+  sb::bench::add_train_command(app);
+  sb::bench::add_eval_command(app);
+  sb::bench::add_demos_command(app);
+  sb::bench::add_methods_command(app);
+  sb::bench::add_plot_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

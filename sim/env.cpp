@@ -18,9 +18,9 @@ Env::Env(EnvConfig config) : config_(std::move(config)), task_(make_task(config_
 
 Env::~Env() = default;
 
-int Env::max_agent_steps() const {
-  return (task_->episode_control_steps() + config_.action_repeat - 1) / config_.action_repeat;
-}
+int Env::time_limit() const { return config_.time_limit > 0 ? config_.time_limit : task_->episode_control_steps(); }
+
+int Env::max_agent_steps() const { return (time_limit() + config_.action_repeat - 1) / config_.action_repeat; }
 
 Observation Env::reset(std::uint64_t seed) {
   rng_.reseed(seed);
@@ -41,7 +41,7 @@ Step Env::step(const Action& action) {
     camera_ = clip_to_ranges(v);
   }
   Step out;
-  const int limit = task_->episode_control_steps();
+  const int limit = time_limit();
   for (int r = 0; r < config_.action_repeat && control_steps_ < limit; ++r) {
     physics_->step(action.motor.data());
     ++control_steps_;

@@ -32,6 +32,7 @@ struct EnvConfig {
   std::array<double, 3> sensor_scale{1.0, 1.0, 1.0};
   LookAt lookat = LookAt::kTorso;
   bool render = true;             // false: observations carry no image (state-based learners)
+  int time_limit = 0;             // control steps per episode; 0 = the task's 1000
   RenderOptions render_options{};
 };
 
@@ -69,6 +70,7 @@ class Env {
   const Viewpoint& camera() const { return camera_; }
   void set_camera(const Viewpoint& v) { camera_ = clip_to_ranges(v); }
   int control_steps() const { return control_steps_; }
+  int time_limit() const;
   int max_agent_steps() const;
   int proprio_size() const { return task_->observation_size(); }
 

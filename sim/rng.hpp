@@ -2,6 +2,7 @@
 // standard library (std::uniform_real_distribution differs between implementations).
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 
@@ -32,6 +33,12 @@ class Rng {
     state_[2] ^= t;
     state_[3] = rotl(state_[3], 45);
     return result;
+  }
+
+  // The raw generator state, for checkpoints.
+  std::array<std::uint64_t, 4> state() const { return {state_[0], state_[1], state_[2], state_[3]}; }
+  void set_state(const std::array<std::uint64_t, 4>& s) {
+    for (int i = 0; i < 4; ++i) state_[i] = s[i];
   }
 
   // Uniform in [0, 1) with 53 random bits.

@@ -1,5 +1,16 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+
 add_executable(sim_tests test_tolerance.cpp test_viewpoint.cpp test_physics.cpp test_env.cpp)
 target_link_libraries(sim_tests PRIVATE sb_sim GTest::gtest_main PkgConfig::OSMESA)
 gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(harness_tests test_harness.cpp test_dataset.cpp)
+target_link_libraries(harness_tests PRIVATE sb_bench hdf5::hdf5 GTest::gtest_main PkgConfig::OSMESA)
+target_compile_definitions(harness_tests PRIVATE SB_BINARY="$<TARGET_FILE:sensorbench>")
+add_dependencies(harness_tests sensorbench)
+gtest_discover_tests(harness_tests DISCOVERY_TIMEOUT 120)
+
+add_executable(sac_learning_test test_sac_learning.cpp)
+target_link_libraries(sac_learning_test PRIVATE sb_bench GTest::gtest_main PkgConfig::OSMESA)
+gtest_discover_tests(sac_learning_test DISCOVERY_TIMEOUT 120 PROPERTIES LABELS slow TIMEOUT 900)

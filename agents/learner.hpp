@@ -1,0 +1,90 @@
+// The plug-in interface every method implements. The harness (benchmarks/) owns the loop:
+// it collects with act(), hands each transition to observe(), calls train() on its schedule,
+// evaluates with deterministic actions and checkpoints through save()/load().
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sim/env.hpp"
+
+namespace sb::agents {
+
+// What a method needs from the environment it acts in.
+struct EnvNeeds {
+  bool images = true;          // render 64x64 observations
+  bool active_camera = false;  // false: the camera stays at the start view (sensor actions ignored)
+};
+
+// Facts about the environment a learner is built for.
+struct EnvSpec {
+  std::string env;             // "walker" | "cheetah"
+  int proprio_size = 0;
+  int motor_dims = sim::kMotorDims;
+  int sensor_dims = sim::kSensorDims;
+  int image_size = 64;
+  int action_repeat = 2;
+  int episode_agent_steps = 500;
+  sim::Viewpoint start_view;
+  sim::SensorRanges sensor_ranges;
+};
+
+// Datasets a learner may read (HDF5, see agents/dataset.hpp). Empty paths: not provided.
+struct DataPaths {
+  std::filesystem::path expert_demos;        // expert episodes from the expert view
+  std::filesystem::path prior_expert_view;   // random-policy episodes from the expert view
+  std::filesystem::path prior_agent_view;    // random-policy episodes from the agent's view
+};
+
+struct LearnerContext {
+  nlohmann::json config;       // the resolved "agent" section
+  EnvSpec env;
+  DataPaths data;
+  std::uint64_t seed = 0;
+  long total_env_steps = 0;    // the run's budget, for schedules
+};
+
+struct TrainProgress {
+  long env_steps = 0;
+  long total_env_steps = 0;
+};
+
+using Scalars = std::map<std::string, double>;
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  // Resets per-episode state (recurrent latents, frame stacks) at each episode start.
+  virtual void begin_episode(const sim::Observation& first, bool eval) = 0;
+  virtual sim::Action act(const sim::Observation& obs, bool deterministic) = 0;
+  // One training transition: `obs` was seen, `action` taken, `step` came back.
+  virtual void observe(const sim::Observation& obs, const sim::Action& action, const sim::Step& step) = 0;
+  // `updates` gradient steps; returns named scalars (losses, rates) for train.csv. May return
+  // an empty map while there is not enough data yet.
+  virtual Scalars train(int updates, const TrainProgress& progress) = 0;
+  // Everything needed to resume bit-identically (weights, optimisers, replay, RNG states).
+  virtual void save(const std::filesystem::path& dir) const = 0;
+  virtual void load(const std::filesystem::path& dir) = 0;
+  // The deployable policy alone (e.g. results/experts/cheetah.pt), and loading it back.
+  virtual void export_policy(const std::filesystem::path& file) const = 0;
+  virtual void import_policy(const std::filesystem::path& file) = 0;
+};
+
+// A registered method: its name, its defaults and its factory.
+struct MethodInfo {
+  std::string name;
+  std::string summary;
+  EnvNeeds needs;
+  bool needs_expert_demos = false;
+  bool needs_prior_data = false;
+  // {"run": {...harness overrides...}, "agent": {...every agent key with its default...}}
+  std::function<nlohmann::json()> defaults;
+  std::function<std::unique_ptr<Learner>(const LearnerContext&)> make;
+};
+
+}  // namespace sb::agents

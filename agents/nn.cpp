@@ -1,0 +1,72 @@
+#include "agents/nn.hpp"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+namespace sb::agents::nn {
+
+torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act) {
+  torch::nn::Sequential seq;
+  int width = in;
+  for (int h : hidden) {
+    seq->push_back(torch::nn::Linear(width, h));
+    switch (act) {
+      case Act::kReLU: seq->push_back(torch::nn::ReLU()); break;
+      case Act::kELU: seq->push_back(torch::nn::ELU()); break;
+      case Act::kTanh: seq->push_back(torch::nn::Tanh()); break;
+    }
+    width = h;
+  }
+  seq->push_back(torch::nn::Linear(width, out));
+  return seq;
+}
+
+void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double tau) {
+  torch::NoGradGuard no_grad;
+  const auto src = source.parameters();
+  auto dst = target.parameters();
+  for (std::size_t i = 0; i < dst.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
+}
+
+void hard_update(torch::nn::Module& target, const torch::nn::Module& source) { soft_update(target, source, 1.0); }
+
+void save_tensors(const std::filesystem::path& file, const std::map<std::string, torch::Tensor>& tensors) {
+  torch::serialize::OutputArchive archive;
+  for (const auto& [key, t] : tensors) archive.write(key, t);
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  archive.save_to(tmp.string());
+  std::filesystem::rename(tmp, file);
+}
+
+std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys) {
+  torch::serialize::InputArchive archive;
+  archive.load_from(file.string());
+  std::map<std::string, torch::Tensor> out;
+  for (const auto& key : keys) {
+    torch::Tensor t;
+    archive.read(key, t);
+    out[key] = t;
+  }
+  return out;
+}
+
+torch::Tensor rng_state_tensor(const sim::Rng& rng) {
+  const auto s = rng.state();
+  torch::Tensor t = torch::empty({4}, torch::kInt64);
+  for (int i = 0; i < 4; ++i) t[i] = static_cast<std::int64_t>(s[i]);
+  return t;
+}
+
+void restore_rng(sim::Rng& rng, const torch::Tensor& state) {
+  std::array<std::uint64_t, 4> s{};
+  for (int i = 0; i < 4; ++i) s[i] = static_cast<std::uint64_t>(state[i].item<std::int64_t>());
+  rng.set_state(s);
+}
+
+torch::Tensor torch_rng_state() { return at::detail::getDefaultCPUGenerator().get_state(); }
+
+void restore_torch_rng(const torch::Tensor& state) {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  gen.set_state(state);
+}
+
+}  // namespace sb::agents::nn

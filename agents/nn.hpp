@@ -1,0 +1,43 @@
+// Small LibTorch building blocks shared by the agents. Include only from .cpp files: the
+// torch headers cost ~17 s per translation unit (deps.md P7).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "sim/rng.hpp"
+
+namespace sb::agents::nn {
+
+enum class Act { kReLU, kELU, kTanh };
+
+// Linear layers with `act` between them (none after the last).
+torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act);
+
+// Polyak averaging: target <- (1 - tau) target + tau source.
+void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double tau);
+void hard_update(torch::nn::Module& target, const torch::nn::Module& source);
+
+// Named tensors in one file (checkpoint side data: counters, RNG states, replay arrays).
+void save_tensors(const std::filesystem::path& file, const std::map<std::string, torch::Tensor>& tensors);
+std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys);
+
+torch::Tensor rng_state_tensor(const sim::Rng& rng);
+void restore_rng(sim::Rng& rng, const torch::Tensor& state);
+// LibTorch's global CPU generator (dropout, sampling) as a tensor, and back.
+torch::Tensor torch_rng_state();
+void restore_torch_rng(const torch::Tensor& state);
+
+// Writes a module or optimiser through a temporary file, then renames it into place.
+template <typename T>
+void save_atomic(const T& object, const std::filesystem::path& file) {
+  const std::filesystem::path tmp = file.string() + ".tmp";
+  torch::save(object, tmp.string());
+  std::filesystem::rename(tmp, file);
+}
+
+}  // namespace sb::agents::nn

@@ -1,0 +1,37 @@
+// Demonstration and prior datasets: recording them, and finding or building the ones a run
+// needs (cached under data/).
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "agents/learner.hpp"
+
+namespace sb::bench {
+
+struct DemoRequest {
+  std::string env;
+  std::string view = "d3a90e-45";
+  int episodes = 10;
+  std::string policy = "expert";       // expert | random
+  std::filesystem::path expert;        // expert weights (default results/experts/<env>.pt)
+  std::uint64_t seed = 0;
+  int action_repeat = 2;
+  int time_limit = 1000;
+  int image_size = 64;
+  bool quiet = false;
+};
+
+// Records a dataset (agents/dataset.hpp schema) deterministically; returns the mean return.
+double record_dataset(const DemoRequest& request, const std::filesystem::path& out);
+
+std::filesystem::path data_dir();      // $SENSORBENCH_DATA or <source>/data
+std::filesystem::path experts_dir();   // <source>/results/experts
+std::filesystem::path default_expert(const std::string& env);
+
+// The datasets `method` needs for a run with `config`: `demos` when given, else cached files
+// under data/, built when missing or stale.
+agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohmann::json& config, const std::string& demos, bool quiet);
+
+}  // namespace sb::bench

@@ -1,0 +1,27 @@
+#include "benchmarks/methods.hpp"
+
+#include "agents/sac/sac_state.hpp"
+#include "benchmarks/cli_error.hpp"
+#include "benchmarks/trivial_learner.hpp"
+
+namespace sb::bench {
+
+// One line per method. A new method lives in its own folder and adds its line here.
+const std::vector<agents::MethodInfo>& methods() {
+  static const std::vector<agents::MethodInfo> all = {
+      agents::sac_state_method(),
+      trivial_method(),
+  };
+  return all;
+}
+
+const agents::MethodInfo& find_method(const std::string& name) {
+  std::string known;
+  for (const auto& m : methods()) {
+    if (m.name == name) return m;
+    known += (known.empty() ? "" : ", ") + m.name;
+  }
+  throw UsageError("unknown method '" + name + "' (known: " + known + ")");
+}
+
+}  // namespace sb::bench

@@ -1,0 +1,49 @@
+// The harness's training loop. It owns collection, the training and evaluation schedule,
+// logging and checkpoints; the learner only acts, observes and trains.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "agents/learner.hpp"
+
+namespace sb::bench {
+
+struct RunRequest {
+  nlohmann::json config;      // resolved (see resolve_config)
+  std::filesystem::path dir;  // the run directory
+  bool resume = false;        // continue from the last checkpoint instead of refusing
+  bool quiet = false;
+  agents::DataPaths data;
+};
+
+// Trains one run into request.dir. Refuses (UsageError) a directory that already holds a run
+// unless request.resume is set.
+void run_training(const RunRequest& request);
+
+// The environment a method runs in, from a resolved config.
+sim::EnvConfig make_env_config(const nlohmann::json& config, const agents::EnvNeeds& needs);
+agents::EnvSpec make_env_spec(const sim::Env& env);
+std::unique_ptr<agents::Learner> make_learner(const nlohmann::json& config, const agents::DataPaths& data);
+
+struct EvalResult {
+  std::vector<double> returns;
+  std::vector<std::vector<sim::Viewpoint>> cameras;  // per episode, per agent step (start included)
+  double mean() const;
+  double stddev() const;
+  sim::Viewpoint mean_final_camera() const;
+  double mean_view_error(bool final) const;  // to the expert view
+};
+
+// K episodes with deterministic actions from the config's start view, with fixed seeds.
+EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed);
+
+// Seeds for training episode i and evaluation episode k of a run.
+std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode);
+std::uint64_t eval_episode_seed(std::uint64_t run_seed, int episode);
+
+// "abc1234" (with "-dirty" when the tree has changes), or "unknown".
+std::string git_commit();
+
+}  // namespace sb::bench

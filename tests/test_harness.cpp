@@ -1,0 +1,215 @@
+// The harness: config layering and rejection, CSV resume, the training loop with the
+// trivial learner, and kill-and-resume equivalence of a real (SAC) run.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "benchmarks/cli_error.hpp"
+#include "benchmarks/config.hpp"
+#include "benchmarks/csv.hpp"
+#include "benchmarks/methods.hpp"
+#include "benchmarks/run_loop.hpp"
+
+using namespace sb::bench;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("sb-test-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const UsageError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// eval.csv without its wall-clock column.
+std::vector<std::vector<std::string>> eval_rows(const fs::path& run) {
+  auto rows = read_csv(run / "eval.csv");
+  for (auto& r : rows) r.erase(r.begin() + 1);
+  return rows;
+}
+
+int run_binary(const std::vector<std::string>& args, pid_t* child = nullptr, bool wait = true) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string bin = SB_BINARY;
+    argv.push_back(bin.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  if (child) *child = pid;
+  if (!wait) return 0;
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+TEST(Config, LayersDefaultsMethodPresetAndSets) {
+  const auto& sac = find_method("sac-state");
+  const json cfg = resolve_config(sac, "cheetah", "d5a60e-20", 3, "smoke", {"agent.gamma=0.98", "run.eval_episodes=2", "sim.lookat=com"});
+  EXPECT_EQ(cfg["run"]["env_steps"], 400);          // preset
+  EXPECT_EQ(cfg["run"]["train_every"], 2);          // method defaults, kept by the preset
+  EXPECT_EQ(cfg["agent"]["batch_size"], 32);        // preset's method section
+  EXPECT_DOUBLE_EQ(cfg["agent"]["gamma"].get<double>(), 0.98);  // --set
+  EXPECT_EQ(cfg["run"]["eval_episodes"], 2);
+  EXPECT_EQ(cfg["sim"]["lookat"], "com");
+  EXPECT_EQ(cfg["agent"]["hidden"], json::array({32, 32}));
+  EXPECT_EQ(cfg["seed"], 3);
+}
+
+TEST(Config, RejectsUnknownKeysAndWrongTypesWithTheirPath) {
+  const auto& sac = find_method("sac-state");
+  auto resolve = [&](std::vector<std::string> sets) { resolve_config(sac, "walker", "d3a90e-45", 0, "smoke", sets); };
+  EXPECT_NE(error_of([&] { resolve({"agent.eps1=0.3"}); }).find("'agent.eps1'"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"agent.batch_size=big"}); }).find("'agent.batch_size' must be an integer"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"agent.batch_size=2.5"}); }).find("'agent.batch_size'"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"agent.hidden=[64,\"x\"]"}); }).find("'agent.hidden'"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"run=5"}); }).find("'run'"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"novalue"}); }).find("key=value"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve({"run.env_steps=0"}); }).find("run.env_steps"), std::string::npos);
+  EXPECT_NE(error_of([&] { resolve_config(sac, "walker", "d3a90e-45", 0, "nosuch", {}); }).find("unknown preset 'nosuch'"), std::string::npos);
+  EXPECT_NE(error_of([] { find_method("dreamer"); }).find("unknown method 'dreamer'"), std::string::npos);
+  // Integral floats are fine for integer keys; integers are fine for float keys.
+  EXPECT_EQ(error_of([&] { resolve({"agent.batch_size=64.0", "agent.gamma=1"}); }), "");
+}
+
+TEST(Config, BrokenPresetFileIsRejected) {
+  const fs::path dir = fresh_dir("preset");
+  fs::create_directories(dir);
+  std::ofstream(dir / "bad.json") << "{\"run\": {\"env_steps\": 10,}";
+  EXPECT_NE(error_of([&] { load_preset((dir / "bad.json").string()); }).find("broken JSON"), std::string::npos);
+  std::ofstream(dir / "odd.json") << "{\"runs\": {}}";
+  EXPECT_NE(error_of([&] { load_preset((dir / "odd.json").string()); }).find("unknown preset key 'runs'"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(Csv, ReopeningKeepsTheHeaderAndTheCheckpointedRows) {
+  const fs::path dir = fresh_dir("csv");
+  fs::create_directories(dir);
+  {
+    CsvWriter w;
+    w.open(dir / "a.csv", {"x", "y"});
+    for (int i = 0; i < 5; ++i) w.row({std::to_string(i), fmt(i * 0.5)});
+    EXPECT_EQ(w.rows(), 5);
+  }
+  CsvWriter w;
+  w.open(dir / "a.csv", {"x", "y"}, 3);
+  EXPECT_EQ(w.rows(), 3);
+  w.row({"9", "9"});
+  const auto rows = read_csv(dir / "a.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"x", "y"}));
+  EXPECT_EQ(rows[3], (std::vector<std::string>{"2", "1"}));
+  EXPECT_EQ(rows[4], (std::vector<std::string>{"9", "9"}));
+  fs::remove_all(dir);
+}
+
+TEST(RunLoop, TrivialLearnerOnSmoke) {
+  const fs::path dir = fresh_dir("trivial");
+  RunRequest req;
+  req.config = resolve_config(find_method("trivial"), "walker", "d5a60e-20", 1, "smoke", {});
+  req.dir = dir;
+  req.quiet = true;
+  run_training(req);
+  const auto eval = read_csv(dir / "eval.csv");
+  ASSERT_EQ(eval.size(), 4u);  // header + evaluations at 0, 200 and 400 env steps
+  EXPECT_EQ(eval[1][0], "0");
+  EXPECT_EQ(eval[2][0], "200");
+  EXPECT_EQ(eval[3][0], "400");
+  EXPECT_EQ(eval[3][5], "5");    // fixed camera: d stays at the start view
+  EXPECT_EQ(eval[3][7], "-20");
+  const auto train = read_csv(dir / "train.csv");
+  EXPECT_GE(train.size(), 4u);
+  EXPECT_EQ(train[0][5], "bias");
+  const auto camera = read_csv(dir / "camera.csv");
+  EXPECT_EQ(camera.size(), 1u + 3u * 51u);  // 3 evaluations x (50 agent steps + the start)
+  const json status = read_json_file(dir / "status.json");
+  EXPECT_EQ(status["state"], "finished");
+  EXPECT_TRUE(fs::exists(dir / "policy.pt"));
+  const json stored = read_json_file(dir / "config.json");
+  EXPECT_EQ(stored["resolved"]["method"], "trivial");
+  EXPECT_TRUE(stored.contains("git_commit"));
+  EXPECT_TRUE(stored["versions"].contains("torch"));
+  // A second run into the same directory is refused, and nothing is overwritten.
+  EXPECT_NE(error_of([&] { run_training(req); }).find("--resume"), std::string::npos);
+  EXPECT_EQ(read_csv(dir / "eval.csv"), eval);
+  // Resuming a finished run changes nothing.
+  req.resume = true;
+  run_training(req);
+  EXPECT_EQ(read_csv(dir / "eval.csv").size(), eval.size());
+  // ...but a different config is refused.
+  req.config["agent"]["scale"] = 0.5;
+  EXPECT_NE(error_of([&] { run_training(req); }).find("different config"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
+  const fs::path a = fresh_dir("uninterrupted"), b = fresh_dir("killed");
+  const std::vector<std::string> base = {"train", "--method", "sac-state", "--env", "cheetah", "--preset", "smoke", "--seed", "7",
+                                         "--threads", "1", "--set", "run.env_steps=3000", "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ASSERT_EQ(run_binary(with({"--out", a.string()})), 0);
+
+  pid_t pid = 0;
+  run_binary(with({"--out", b.string()}), &pid, /*wait=*/false);
+  // Kill it with SIGKILL once it has written its second checkpoint.
+  bool killed = false;
+  for (int i = 0; i < 6000 && !killed; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (fs::exists(b / "checkpoints" / "step400" / "harness.json") || fs::exists(b / "checkpoints" / "step500" / "harness.json")) {
+      ::kill(pid, SIGKILL);
+      killed = true;
+    }
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(killed) << "the run never reached its second checkpoint";
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  EXPECT_EQ(read_json_file(b / "status.json")["state"], "running");
+  // Without --resume the directory is refused (exit 2); with it the run completes.
+  EXPECT_EQ(run_binary(with({"--out", b.string()})), 2);
+  ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume"})), 0);
+  EXPECT_EQ(read_json_file(b / "status.json")["state"], "finished");
+  const auto ra = eval_rows(a), rb = eval_rows(b);
+  ASSERT_GT(ra.size(), 10u);
+  EXPECT_EQ(ra, rb);
+  EXPECT_EQ(read_csv(a / "camera.csv"), read_csv(b / "camera.csv"));
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(RunLoop, CorruptCheckpointIsAUsageError) {
+  const fs::path dir = fresh_dir("corrupt");
+  const std::vector<std::string> args = {"train", "--method", "sac-state", "--env", "walker", "--preset", "smoke", "--quiet", "--out", dir.string()};
+  ASSERT_EQ(run_binary(args), 0);
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints")) std::ofstream(e.path() / "actor.pt", std::ios::trunc) << "garbage";
+  std::vector<std::string> resume = args;
+  resume.push_back("--resume");
+  EXPECT_EQ(run_binary(resume), 2);
+  fs::remove_all(dir);
+}
