@@ -31,5 +31,6 @@ enable_testing()
 
 add_subdirectory(sim)
 add_subdirectory(agents)
+add_subdirectory(baselines)
 add_subdirectory(benchmarks)
 add_subdirectory(tests)

@@ -1,5 +1,6 @@
 # agents: neural building blocks, world model, SENSOR, the state-based expert learner.
-add_library(sb_agents STATIC dataset.cpp nn.cpp runtime.cpp sac/sac_state.cpp)
+add_library(sb_agents STATIC dataset.cpp nn.cpp runtime.cpp sac/sac_state.cpp
+  world_model/world_model.cpp sensor/discriminator.cpp sensor/objectives.cpp sensor/sensor_agent.cpp)
 target_include_directories(sb_agents PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sb_agents PUBLIC sb_sim nlohmann_json::nlohmann_json PRIVATE torch hdf5::hdf5)
 # torch headers as system includes keep -Wall -Wextra output ours; one PCH for all torch TUs.

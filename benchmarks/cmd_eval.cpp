@@ -7,7 +7,6 @@
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 #include "benchmarks/config.hpp"
-#include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
 
@@ -65,7 +64,7 @@ void run_eval(const EvalOptions& o) {
   if (!o.view.empty()) config["view"] = sim::format_viewpoint(checked_view(o.view));
   agents::set_compute_threads(1);
   const agents::MethodInfo& method = find_method(config.at("method"));
-  auto learner = make_learner(config, prepare_datasets(method, config, "", true));
+  auto learner = make_learner(config, {});  // acting needs no datasets
   load_into(*learner, source);
   const EvalResult r = evaluate(*learner, make_env_config(config, method.needs), o.episodes, config.at("seed").get<std::uint64_t>() + o.seed);
   const sim::Viewpoint cam = r.mean_final_camera();

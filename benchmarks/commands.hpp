@@ -13,5 +13,6 @@ void add_eval_command(CLI::App& app);
 void add_demos_command(CLI::App& app);
 void add_methods_command(CLI::App& app);
 void add_plot_command(CLI::App& app);
+void add_bench_train_command(CLI::App& app);
 
 }  // namespace sb::bench

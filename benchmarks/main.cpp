@@ -8,6 +8,7 @@
 extern "C" const char* malloc_conf;
 const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
 
+#include "agents/dataset.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   sb::bench::add_demos_command(app);
   sb::bench::add_methods_command(app);
   sb::bench::add_plot_command(app);
+  sb::bench::add_bench_train_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -43,6 +45,9 @@ int main(int argc, char** argv) {
     std::cerr << "sensorbench: error: " << e.what() << " (see --help)\n";
     return 2;
   } catch (const sb::bench::UsageError& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const sb::agents::DatasetError& e) {
     std::cerr << "sensorbench: error: " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {

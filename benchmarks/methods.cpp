@@ -1,6 +1,8 @@
 #include "benchmarks/methods.hpp"
 
 #include "agents/sac/sac_state.hpp"
+#include "agents/sensor/sensor_agent.hpp"
+#include "baselines/bc/bc.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/trivial_learner.hpp"
 
@@ -9,6 +11,11 @@ namespace sb::bench {
 // One line per method. A new method lives in its own folder and adds its line here.
 const std::vector<agents::MethodInfo>& methods() {
   static const std::vector<agents::MethodInfo> all = {
+      agents::sensor_method(),
+      agents::vmail_method(),
+      agents::vmail_as_method(),
+      agents::sensor_decoupled_method(),
+      baselines::bc_method(),
       agents::sac_state_method(),
       trivial_method(),
   };

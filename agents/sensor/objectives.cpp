@@ -1,0 +1,53 @@
+#include "agents/sensor/objectives.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <stdexcept>
+
+namespace sb::agents::sensor {
+
+double eps_schedule(double eps0, long env_steps, long total_env_steps) {
+  const double progress = total_env_steps > 0 ? std::clamp(static_cast<double>(env_steps) / total_env_steps, 0.0, 1.0) : 0.0;
+  return eps0 * (1.0 - 2.0 * progress);
+}
+
+torch::Tensor eps_reward(const torch::Tensor& head_probs, double eps, double min_reward) {
+  const torch::Tensor mu = head_probs.mean(0);
+  torch::Tensor r = mu;
+  if (head_probs.size(0) > 1 && eps != 0.0) r = mu + eps * head_probs.std(0, /*unbiased=*/false);
+  return r.clamp(min_reward, 1.0);
+}
+
+torch::Tensor k_step_returns(const torch::Tensor& rewards, const torch::Tensor& values, double gamma, int K, bool bootstrap) {
+  const long H = rewards.size(0);
+  if (values.size(0) != H + 1) throw std::invalid_argument("k_step_returns: values must have H + 1 rows");
+  if (K < 1) throw std::invalid_argument("k_step_returns: K must be >= 1");
+  std::vector<torch::Tensor> out;
+  for (long t = 0; t < H; ++t) {
+    const long k = std::min<long>(K, H - t);
+    torch::Tensor v = torch::zeros_like(rewards[0]);
+    double discount = 1.0;
+    for (long j = 0; j < k; ++j) {
+      v = v + discount * rewards[t + j];
+      discount *= gamma;
+    }
+    if (bootstrap) v = v + discount * values[t + k];
+    out.push_back(v);
+  }
+  return torch::stack(out);
+}
+
+std::vector<long> select_heads(int n1, int n2, sim::Rng& rng) {
+  if (n2 < 1 || n2 > n1) throw std::invalid_argument("select_heads: need 1 <= N2 <= N1");
+  std::vector<long> idx(n1);
+  std::iota(idx.begin(), idx.end(), 0);
+  for (int i = 0; i < n2; ++i) {  // partial Fisher-Yates
+    const int j = i + static_cast<int>(rng.uniform() * (n1 - i));
+    std::swap(idx[i], idx[std::min(j, n1 - 1)]);
+  }
+  idx.resize(n2);
+  std::sort(idx.begin(), idx.end());
+  return idx;
+}
+
+}  // namespace sb::agents::sensor

@@ -1,0 +1,601 @@
+// One readable file for the SENSOR family. Per training iteration, in Algorithm 1's order:
+//   1. world model: reconstruction + beta KL on sequences from B_E u B_pi;
+//   2. imagination: H steps of the current policies in the updated model from the (detached)
+//      posterior states of that batch;
+//   3. discriminators: select N2 of N1 heads, GAIL loss on imagined (s, a^z) vs expert
+//      posterior (s, a^z), plus V-MAIL's parameter-gradient penalty;
+//   4. critic and actors: eps-reward from all N1 heads, K-step returns of log r bootstrapped
+//      with V; the critic regresses them, the actors and G_z, G_c maximise them.
+// Gradients go only where they belong: each loss is differentiated with respect to its own
+// parameter group (torch::autograd::grad), imagination starts and D inputs are detached.
+#include "agents/sensor/sensor_agent.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "agents/dataset.hpp"
+#include "agents/nn.hpp"
+#include "agents/sensor/discriminator.hpp"
+#include "agents/sensor/objectives.hpp"
+#include "agents/world_model/world_model.hpp"
+
+namespace sb::agents {
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+struct SensorConfig {
+  json world_model;
+  bool active_sensing = true, separate_actors = true, decoupled = false;
+  std::vector<int> ensemble{5, 3};
+  double eps0 = 0.1;
+  std::string reward = "log";   // "log": log r (SENSOR); "prob": r itself (V-MAIL)
+  bool bootstrap = true;        // value bootstrap at the end of the K-step return
+  int horizon = 15, return_k = 15;
+  double gamma = 0.99;
+  int batch_size = 50, seq_len = 50;
+  double model_lr = 6e-4, disc_lr = 8e-5, actor_lr = 8e-5, critic_lr = 8e-5;
+  double weight_decay = -1;     // < 0: the paper's per task (cheetah 0.001, walker 0)
+  double grad_clip = 100, gp_weight = 1.0, expl_noise = 0.1, min_reward = 1e-6;
+  int actor_units = 400, actor_layers = 4, critic_units = 400, critic_layers = 3;
+  int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
+  long prefill = 5000;          // env steps of uniform random actions before training
+
+  static json defaults(bool active, bool separate, std::vector<int> ens, double eps0, bool decoupled, const std::string& reward, bool bootstrap) {
+    wm::WorldModelConfig w;
+    SensorConfig c;
+    return {{"world_model", wm::to_json(w)},
+            {"active_sensing", active},   {"separate_actors", separate}, {"decoupled", decoupled},
+            {"ensemble", ens},             {"eps0", eps0},                {"reward", reward},
+            {"bootstrap", bootstrap},      {"horizon", c.horizon},        {"return_k", c.return_k},
+            {"gamma", c.gamma},            {"batch_size", c.batch_size},  {"seq_len", c.seq_len},
+            {"model_lr", c.model_lr},      {"disc_lr", c.disc_lr},        {"actor_lr", c.actor_lr},
+            {"critic_lr", c.critic_lr},    {"weight_decay", c.weight_decay}, {"grad_clip", c.grad_clip},
+            {"gp_weight", c.gp_weight},    {"expl_noise", c.expl_noise},  {"min_reward", c.min_reward},
+            {"actor_units", c.actor_units}, {"actor_layers", c.actor_layers}, {"critic_units", c.critic_units},
+            {"critic_layers", c.critic_layers}, {"disc_units", c.disc_units}, {"disc_layers", c.disc_layers},
+            {"state_units", c.state_units}, {"prefill", c.prefill}};
+  }
+
+  static SensorConfig parse(const json& j) {
+    SensorConfig c;
+    c.world_model = j.at("world_model");
+    c.active_sensing = j.at("active_sensing");
+    c.separate_actors = j.at("separate_actors");
+    c.decoupled = j.at("decoupled");
+    c.ensemble = j.at("ensemble").get<std::vector<int>>();
+    c.eps0 = j.at("eps0");
+    c.reward = j.at("reward");
+    c.bootstrap = j.at("bootstrap");
+    c.horizon = j.at("horizon");
+    c.return_k = j.at("return_k");
+    c.gamma = j.at("gamma");
+    c.batch_size = j.at("batch_size");
+    c.seq_len = j.at("seq_len");
+    c.model_lr = j.at("model_lr");
+    c.disc_lr = j.at("disc_lr");
+    c.actor_lr = j.at("actor_lr");
+    c.critic_lr = j.at("critic_lr");
+    c.weight_decay = j.at("weight_decay");
+    c.grad_clip = j.at("grad_clip");
+    c.gp_weight = j.at("gp_weight");
+    c.expl_noise = j.at("expl_noise");
+    c.min_reward = j.at("min_reward");
+    c.actor_units = j.at("actor_units");
+    c.actor_layers = j.at("actor_layers");
+    c.critic_units = j.at("critic_units");
+    c.critic_layers = j.at("critic_layers");
+    c.disc_units = j.at("disc_units");
+    c.disc_layers = j.at("disc_layers");
+    c.state_units = j.at("state_units");
+    c.prefill = j.at("prefill");
+    if (c.ensemble.size() != 2 || c.ensemble[1] < 1 || c.ensemble[1] > c.ensemble[0])
+      throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
+    if (c.reward != "log" && c.reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
+    if (c.decoupled && !c.separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
+    if (c.return_k < 1 || c.horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
+    return c;
+  }
+};
+
+// Dreamer's tanh-Normal action head: mean 5 tanh(m/5), std softplus(s + 5-ish) + 1e-4.
+struct ActionHeadImpl : torch::nn::Module {
+  torch::nn::Sequential net{nullptr};
+  int dims;
+  ActionHeadImpl(int in, int units, int layers, int dims_) : dims(dims_) {
+    net = register_module("net", nn::mlp(in, std::vector<int>(layers, units), 2 * dims, nn::Act::kELU));
+  }
+  // Reparameterised sample (stochastic) or the mode tanh(mean) (deterministic).
+  torch::Tensor forward(const torch::Tensor& x, bool deterministic) {
+    auto out = net->forward(x).chunk(2, -1);
+    const torch::Tensor mean = 5.0 * torch::tanh(out[0] / 5.0);
+    if (deterministic) return torch::tanh(mean);
+    const torch::Tensor std = torch::softplus(out[1] + std::log(std::exp(5.0) - 1.0)) + 1e-4;
+    return torch::tanh(mean + std * torch::randn_like(std));
+  }
+};
+TORCH_MODULE(ActionHead);
+
+// The policy side: G_z, G_c, pi^z, pi^c (separate actors) or one actor over the feature.
+struct PolicyImpl : torch::nn::Module {
+  bool separate, active, decoupled;
+  int feat = 0, motor = 6, sensor = 3;
+  std::pair<int, int> z_range, c_range;  // feature slices read by G_z and G_c
+  torch::nn::Sequential g_z{nullptr}, g_c{nullptr};
+  ActionHead pi_z{nullptr}, pi_c{nullptr}, pi{nullptr};
+  PolicyImpl(const SensorConfig& c, int feat_dims, std::vector<std::pair<int, int>> parts)
+      : separate(c.separate_actors), active(c.active_sensing), decoupled(c.decoupled), feat(feat_dims) {
+    z_range = decoupled ? parts[0] : std::pair<int, int>{0, feat};
+    c_range = decoupled ? parts[1] : std::pair<int, int>{0, feat};
+    if (separate) {
+      g_z = register_module("g_z", torch::nn::Sequential(torch::nn::Linear(z_range.second, c.state_units), torch::nn::ELU()));
+      pi_z = register_module("pi_z", ActionHead(c.state_units, c.actor_units, c.actor_layers, motor));
+      if (active) {
+        g_c = register_module("g_c", torch::nn::Sequential(torch::nn::Linear(c_range.second, c.state_units), torch::nn::ELU()));
+        pi_c = register_module("pi_c", ActionHead(c.state_units, c.actor_units, c.actor_layers, sensor));
+      }
+    } else {
+      pi = register_module("pi", ActionHead(feat, c.actor_units, c.actor_layers, active ? motor + sensor : motor));
+    }
+  }
+  // Full 9-d action (sensor part zero without active sensing).
+  torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
+    torch::Tensor a_z, a_c;
+    if (separate) {
+      a_z = pi_z->forward(g_z->forward(f.narrow(-1, z_range.first, z_range.second)), deterministic);
+      a_c = active ? pi_c->forward(g_c->forward(f.narrow(-1, c_range.first, c_range.second)), deterministic) : torch::Tensor();
+    } else {
+      const torch::Tensor a = pi->forward(f, deterministic);
+      a_z = a.narrow(-1, 0, motor);
+      if (active) a_c = a.narrow(-1, motor, sensor);
+    }
+    if (!active) a_c = torch::zeros({f.size(0), sensor});
+    return torch::cat({a_z, a_c}, -1);
+  }
+};
+TORCH_MODULE(Policy);
+
+// Episodes as tensors: images uint8 [T+1, S, S, 3], actions float [T+1, 9].
+struct SeqEpisode {
+  torch::Tensor images, actions;
+};
+
+torch::Tensor image_tensor(const sim::Image& img) {
+  return torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {img.height, img.width, 3}, torch::kUInt8).clone();
+}
+
+torch::Tensor action_tensor(const sim::Action& a) {
+  torch::Tensor t = torch::empty({9});
+  float* p = t.data_ptr<float>();
+  for (int i = 0; i < 6; ++i) p[i] = static_cast<float>(a.motor[i]);
+  for (int i = 0; i < 3; ++i) p[6 + i] = static_cast<float>(a.sensor[i]);
+  return t;
+}
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+class SensorAgent final : public Learner {
+ public:
+  explicit SensorAgent(const LearnerContext& ctx)
+      : cfg_(SensorConfig::parse(ctx.config)), env_(ctx.env), rng_(ctx.seed ^ 0x5E4507ull), total_env_steps_(ctx.total_env_steps) {
+    wm::WorldModelConfig wc = wm::parse_world_model(cfg_.world_model);
+    wc.decoupled = cfg_.decoupled;
+    wc.action_dims = 9;
+    wc.motor_dims = 6;
+    model_ = wm::WorldModel(wc);
+    policy_ = Policy(cfg_, model_->feat_dims(), model_->part_ranges());
+    nn::Act elu = nn::Act::kELU;
+    critic_ = register_critic(nn::mlp(model_->feat_dims(), std::vector<int>(cfg_.critic_layers, cfg_.critic_units), 1, elu));
+    disc_ = sensor::Ensemble(cfg_.ensemble[0], model_->feat_dims() + 6, cfg_.disc_units, cfg_.disc_layers);
+    wm::glorot_init(*policy_);
+    wm::glorot_init(*critic_);
+    const double wd = cfg_.weight_decay >= 0 ? cfg_.weight_decay : (ctx.env.env == "cheetah" ? 0.001 : 0.0);
+    auto adamw = [&](std::vector<torch::Tensor> params, double lr) {
+      return std::make_unique<torch::optim::AdamW>(params, torch::optim::AdamWOptions(lr).weight_decay(wd).eps(1e-7));
+    };
+    model_opt_ = adamw(model_->parameters(), cfg_.model_lr);
+    actor_opt_ = adamw(policy_->parameters(), cfg_.actor_lr);
+    critic_opt_ = adamw(critic_->parameters(), cfg_.critic_lr);
+    for (int h = 0; h < cfg_.ensemble[0]; ++h) disc_opts_.push_back(adamw(disc_->head_parameters(h), cfg_.disc_lr));
+    if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);
+  }
+
+  void begin_episode(const sim::Observation& first, bool eval) override {
+    torch::NoGradGuard no_grad;
+    state_ = model_->initial(1);
+    prev_action_ = torch::zeros({1, 9});
+    if (!eval) {
+      pending_images_ = {image_tensor(first.image)};
+      pending_actions_ = {torch::zeros({9})};
+    }
+  }
+
+  sim::Action act(const sim::Observation& obs, bool deterministic) override {
+    sim::Action a;
+    if (!deterministic && env_steps_seen_ < cfg_.prefill) {
+      for (double& m : a.motor) m = rng_.uniform(-1.0, 1.0);
+      if (cfg_.active_sensing)
+        for (double& s : a.sensor) s = rng_.uniform(-1.0, 1.0);
+      prev_action_ = action_tensor(a).unsqueeze(0);
+      return a;
+    }
+    torch::NoGradGuard no_grad;
+    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(image_tensor(obs.image).unsqueeze(0)));
+    state_ = model_->obs_step(state_, prev_action_, embed, nullptr, /*sample=*/!deterministic);
+    torch::Tensor action = policy_->forward(state_.feat(), deterministic);
+    if (!deterministic && cfg_.expl_noise > 0) action = (action + cfg_.expl_noise * torch::randn_like(action)).clamp(-1, 1);
+    if (!cfg_.active_sensing) action.narrow(-1, 6, 3).zero_();
+    prev_action_ = action;
+    const float* p = action.data_ptr<float>();
+    for (int i = 0; i < 6; ++i) a.motor[i] = p[i];
+    for (int i = 0; i < 3; ++i) a.sensor[i] = p[6 + i];
+    return a;
+  }
+
+  void observe(const sim::Observation&, const sim::Action& action, const sim::Step& step) override {
+    env_steps_seen_ += env_.action_repeat;
+    pending_images_.push_back(image_tensor(step.obs.image));
+    sim::Action applied = action;
+    if (!cfg_.active_sensing) applied.sensor = {0, 0, 0};
+    for (double& v : applied.motor) v = std::clamp(v, -1.0, 1.0);
+    for (double& v : applied.sensor) v = std::clamp(v, -1.0, 1.0);
+    pending_actions_.push_back(action_tensor(applied));
+    if (step.terminated || step.truncated) {
+      if (static_cast<int>(pending_images_.size()) >= cfg_.seq_len) agent_.push_back({torch::stack(pending_images_), torch::stack(pending_actions_)});
+      pending_images_.clear();
+      pending_actions_.clear();
+    }
+  }
+
+  Scalars train(int updates, const TrainProgress& progress) override {
+    if (env_steps_seen_ < cfg_.prefill || agent_.empty() || expert_.empty()) return {};
+    Scalars sum;
+    for (int u = 0; u < updates; ++u)
+      for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
+    return sum;
+  }
+
+  void save(const fs::path& dir) const override {
+    nn::save_atomic(model_, dir / "world_model.pt");
+    nn::save_atomic(policy_, dir / "policy.pt");
+    nn::save_atomic(critic_, dir / "critic.pt");
+    nn::save_atomic(disc_, dir / "discriminator.pt");
+    nn::save_atomic(*model_opt_, dir / "model_opt.pt");
+    nn::save_atomic(*actor_opt_, dir / "actor_opt.pt");
+    nn::save_atomic(*critic_opt_, dir / "critic_opt.pt");
+    for (std::size_t h = 0; h < disc_opts_.size(); ++h) nn::save_atomic(*disc_opts_[h], dir / ("disc_opt" + std::to_string(h) + ".pt"));
+    std::vector<torch::Tensor> imgs, acts;
+    std::vector<long> lengths;
+    for (const auto& e : agent_) imgs.push_back(e.images), acts.push_back(e.actions), lengths.push_back(e.images.size(0));
+    std::map<std::string, torch::Tensor> t = {{"counters", torch::tensor({env_steps_seen_, iterations_}, torch::kInt64)},
+                                              {"rng", nn::rng_state_tensor(rng_)},
+                                              {"torch_rng", nn::torch_rng_state()},
+                                              {"lengths", torch::tensor(lengths.empty() ? std::vector<long>{0} : lengths, torch::kInt64)},
+                                              {"n_episodes", torch::tensor({static_cast<long>(agent_.size())}, torch::kInt64)}};
+    t["images"] = imgs.empty() ? torch::zeros({0}, torch::kUInt8) : torch::cat(imgs);
+    t["actions"] = acts.empty() ? torch::zeros({0}) : torch::cat(acts);
+    nn::save_tensors(dir / "agent_state.pt", t);
+  }
+
+  void load(const fs::path& dir) override {
+    torch::load(model_, (dir / "world_model.pt").string());
+    torch::load(policy_, (dir / "policy.pt").string());
+    torch::load(critic_, (dir / "critic.pt").string());
+    torch::load(disc_, (dir / "discriminator.pt").string());
+    torch::load(*model_opt_, (dir / "model_opt.pt").string());
+    torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
+    torch::load(*critic_opt_, (dir / "critic_opt.pt").string());
+    for (std::size_t h = 0; h < disc_opts_.size(); ++h) torch::load(*disc_opts_[h], (dir / ("disc_opt" + std::to_string(h) + ".pt")).string());
+    auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes", "images", "actions"});
+    env_steps_seen_ = t["counters"][0].item<long>();
+    iterations_ = t["counters"][1].item<long>();
+    nn::restore_rng(rng_, t["rng"]);
+    nn::restore_torch_rng(t["torch_rng"]);
+    agent_.clear();
+    long offset = 0;
+    for (long e = 0; e < t["n_episodes"][0].item<long>(); ++e) {
+      const long n = t["lengths"][e].item<long>();
+      agent_.push_back({t["images"].narrow(0, offset, n).clone(), t["actions"].narrow(0, offset, n).clone()});
+      offset += n;
+    }
+  }
+
+  void export_policy(const fs::path& file) const override {
+    // The acting policy needs the world model's filter too: both go in one archive.
+    torch::serialize::OutputArchive archive;
+    torch::serialize::OutputArchive m, p;
+    model_->save(m);
+    policy_->save(p);
+    archive.write("world_model", m);
+    archive.write("policy", p);
+    archive.save_to(file.string() + ".tmp");
+    fs::rename(file.string() + ".tmp", file);
+  }
+
+  void import_policy(const fs::path& file) override {
+    torch::serialize::InputArchive archive, m, p;
+    archive.load_from(file.string());
+    archive.read("world_model", m);
+    archive.read("policy", p);
+    model_->load(m);
+    policy_->load(p);
+    env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
+  }
+
+ private:
+  torch::nn::Sequential register_critic(torch::nn::Sequential net) { return net; }
+
+  void load_expert(const fs::path& file) {
+    const Dataset ds = read_dataset(file);
+    if (ds.info.env != env_.env) throw DatasetError("dataset '" + file.string() + "' is for " + ds.info.env + ", not " + env_.env);
+    if (ds.image_size != env_.image_size) throw DatasetError("dataset '" + file.string() + "' has " + std::to_string(ds.image_size) + " px images");
+    for (const auto& ep : ds.episodes) {
+      std::vector<torch::Tensor> imgs, acts;
+      for (std::size_t t = 0; t < ep.images.size(); ++t) {
+        imgs.push_back(image_tensor(ep.images[t]));
+        sim::Action a = ep.actions[t];
+        a.sensor = {0, 0, 0};  // the expert's camera never moves
+        acts.push_back(action_tensor(a));
+      }
+      if (static_cast<int>(imgs.size()) >= cfg_.seq_len) expert_.push_back({torch::stack(imgs), torch::stack(acts)});
+    }
+    if (expert_.empty()) throw DatasetError("dataset '" + file.string() + "' has no episode of at least seq_len = " + std::to_string(cfg_.seq_len) + " steps");
+  }
+
+  // B chunks of L consecutive steps, each from a uniformly chosen episode of `pools`.
+  std::pair<torch::Tensor, torch::Tensor> sample(const std::vector<const std::vector<SeqEpisode>*>& pools) {
+    long total = 0;
+    for (const auto* p : pools) total += static_cast<long>(p->size());
+    std::vector<torch::Tensor> imgs, acts;
+    for (int b = 0; b < cfg_.batch_size; ++b) {
+      long k = static_cast<long>(rng_.uniform() * total);
+      const SeqEpisode* ep = nullptr;
+      for (const auto* p : pools) {
+        if (k < static_cast<long>(p->size())) {
+          ep = &(*p)[k];
+          break;
+        }
+        k -= static_cast<long>(p->size());
+      }
+      const long len = ep->images.size(0);
+      const long start = static_cast<long>(rng_.uniform() * (len - cfg_.seq_len + 1));
+      imgs.push_back(ep->images.narrow(0, start, cfg_.seq_len));
+      acts.push_back(ep->actions.narrow(0, start, cfg_.seq_len));
+    }
+    return {torch::stack(imgs), torch::stack(acts)};
+  }
+
+  void clip_and_step(torch::optim::Optimizer& opt, const std::vector<torch::Tensor>& params) {
+    torch::nn::utils::clip_grad_norm_(params, cfg_.grad_clip);
+    opt.step();
+  }
+
+  // Sets .grad of `params` from d loss / d params only, leaving every other tensor untouched.
+  static void set_grads(const torch::Tensor& loss, const std::vector<torch::Tensor>& params, bool retain) {
+    const auto grads = torch::autograd::grad({loss}, params, {}, retain, false, /*allow_unused=*/true);
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      torch::Tensor p = params[i];
+      p.mutable_grad() = grads[i].defined() ? grads[i] : torch::zeros_like(p);
+    }
+  }
+
+  struct Imagined {
+    torch::Tensor feat, act;  // [H+1, N, F], [H, N, 9]
+  };
+
+  // H steps of the current policies through the prior, from detached start states.
+  Imagined imagine(const wm::LatentState& start) {
+    wm::LatentState s = start.detach();
+    std::vector<torch::Tensor> feats{s.feat()}, acts;
+    for (long h = 0; h < cfg_.horizon; ++h) {
+      const torch::Tensor a = policy_->forward(feats.back(), false);
+      acts.push_back(a);
+      s = model_->img_step(s, a);
+      feats.push_back(s.feat());
+    }
+    return {torch::stack(feats), torch::stack(acts)};
+  }
+
+  // D inputs: (s_t, a^z_t) pairs.
+  static torch::Tensor policy_pairs(const Imagined& im) {
+    const long H = im.act.size(0);
+    return torch::cat({im.feat.narrow(0, 0, H), im.act.narrow(-1, 0, 6)}, -1).flatten(0, 1);
+  }
+
+  // Expert posterior (s_t, a^z taken after s_t), without gradients.
+  torch::Tensor expert_pairs() {
+    torch::NoGradGuard no_grad;
+    const auto [e_images, e_actions] = sample({&expert_});
+    const long B = e_images.size(0), T = e_images.size(1);
+    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(e_images)).reshape({B, T, -1});
+    const torch::Tensor feat_e = model_->observe(embed, e_actions).post_feat;
+    return torch::cat({feat_e.narrow(1, 0, T - 1), e_actions.narrow(1, 1, T - 1).narrow(-1, 0, 6)}, -1).flatten(0, 1);
+  }
+
+  struct DiscLoss {
+    torch::Tensor total, bce, gp, expert_logits, policy_logits;
+  };
+  DiscLoss discriminator_loss(const torch::Tensor& policy_in, const torch::Tensor& expert_in, const std::vector<long>& heads) {
+    DiscLoss l;
+    l.expert_logits = disc_->logits(expert_in, heads);
+    l.policy_logits = disc_->logits(policy_in, heads);
+    l.bce = torch::binary_cross_entropy_with_logits(l.expert_logits, torch::ones_like(l.expert_logits)) +
+            torch::binary_cross_entropy_with_logits(l.policy_logits, torch::zeros_like(l.policy_logits));
+    l.gp = cfg_.gp_weight > 0 ? sensor::parameter_gradient_penalty(disc_, policy_in, expert_in, heads) : torch::zeros({});
+    l.total = l.bce * static_cast<double>(heads.size()) + cfg_.gp_weight * l.gp;  // summed over the selected heads
+    return l;
+  }
+
+  struct ActorCriticLoss {
+    torch::Tensor actor, critic, reward, head_probs;
+  };
+  ActorCriticLoss actor_critic_loss(const Imagined& im, double eps) {
+    const long H = im.act.size(0), N = im.feat.size(1);
+    ActorCriticLoss l;
+    l.head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, N});
+    l.reward = sensor::eps_reward(l.head_probs, eps, cfg_.min_reward);
+    const torch::Tensor reward = cfg_.reward == "log" ? l.reward.log() : l.reward;
+    const torch::Tensor values = critic_->forward(im.feat).squeeze(-1);  // [H+1, N]
+    const torch::Tensor returns = sensor::k_step_returns(reward, values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
+    l.actor = -returns.mean();
+    const torch::Tensor v_pred = critic_->forward(im.feat.narrow(0, 0, H).detach()).squeeze(-1);
+    l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
+    return l;
+  }
+
+  std::vector<torch::Tensor> disc_params(const std::vector<long>& heads) const {
+    std::vector<torch::Tensor> p;
+    for (long h : heads)
+      for (auto& t : disc_->head_parameters(h)) p.push_back(t);
+    return p;
+  }
+
+  Scalars iteration(const TrainProgress& progress) {
+    Scalars out;
+    // 1. World model on B_E u B_pi.
+    auto t0 = Clock::now();
+    const auto [images, actions] = sample({&agent_, &expert_});
+    const wm::WorldModelImpl::Loss wl = model_->loss(images, actions);
+    const auto model_params = model_->parameters();
+    set_grads(wl.total, model_params, false);
+    clip_and_step(*model_opt_, model_params);
+    out["world_model_ms"] = ms_since(t0);
+    out["model_loss"] = wl.total.item<double>();
+    out["recon_loss"] = wl.recon.item<double>();
+    out["kl"] = wl.kl.item<double>();
+
+    // 2. Imagination from the detached posteriors, through the updated model.
+    t0 = Clock::now();
+    const Imagined im = imagine(wl.observed.flat_post);
+    const double imagine_ms = ms_since(t0);
+
+    // 3. Discriminators: the selected heads only.
+    t0 = Clock::now();
+    const std::vector<long> heads = sensor::select_heads(cfg_.ensemble[0], cfg_.ensemble[1], rng_);
+    const DiscLoss dl = discriminator_loss(policy_pairs(im).detach(), expert_pairs(), heads);
+    const auto d_params = disc_params(heads);
+    set_grads(dl.total, d_params, false);
+    for (long h : heads) clip_and_step(*disc_opts_[h], disc_->head_parameters(h));
+    out["discriminator_ms"] = ms_since(t0);
+    out["d_loss"] = dl.bce.item<double>();
+    out["gp"] = dl.gp.item<double>();
+    out["d_expert"] = torch::sigmoid(dl.expert_logits).mean().item<double>();
+    out["d_policy"] = torch::sigmoid(dl.policy_logits).mean().item<double>();
+
+    // 4. Critic and actors on the eps-reward of all N1 (updated) heads.
+    t0 = Clock::now();
+    const double eps = sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps);
+    const ActorCriticLoss al = actor_critic_loss(im, eps);
+    const auto actor_params = policy_->parameters();
+    set_grads(al.actor, actor_params, true);
+    clip_and_step(*actor_opt_, actor_params);
+    const auto critic_params = critic_->parameters();
+    set_grads(al.critic, critic_params, false);
+    clip_and_step(*critic_opt_, critic_params);
+    out["actor_critic_ms"] = ms_since(t0) + imagine_ms;
+    out["actor_loss"] = al.actor.item<double>();
+    out["critic_loss"] = al.critic.item<double>();
+    out["reward"] = al.reward.mean().item<double>();
+    out["reward_head_std"] = al.head_probs.std(0, false).mean().item<double>();
+    out["eps"] = eps;
+    out["iteration_ms"] = out["world_model_ms"] + out["discriminator_ms"] + out["actor_critic_ms"];
+    ++iterations_;
+    return out;
+  }
+
+ public:
+  // For the gradient-ownership test: every loss of one iteration from the same parameters,
+  // and for each, which parameter groups receive a non-zero gradient from it.
+  std::map<std::string, std::map<std::string, bool>> gradient_reach() {
+    const auto [images, actions] = sample({&agent_, &expert_});
+    const wm::WorldModelImpl::Loss wl = model_->loss(images, actions);
+    const Imagined im = imagine(wl.observed.flat_post);
+    std::vector<long> all(cfg_.ensemble[0]);
+    for (int i = 0; i < cfg_.ensemble[0]; ++i) all[i] = i;
+    const DiscLoss dl = discriminator_loss(policy_pairs(im).detach(), expert_pairs(), all);
+    const ActorCriticLoss al = actor_critic_loss(im, 0.1);
+    const std::map<std::string, std::vector<torch::Tensor>> groups = {
+        {"encoder", model_->encoder->parameters()}, {"decoder", model_->decoder->parameters()},
+        {"rssm", [&] { std::vector<torch::Tensor> p; for (auto& r : model_->rssms) for (auto& t : r->parameters()) p.push_back(t); return p; }()},
+        {"policy", policy_->parameters()}, {"critic", critic_->parameters()}, {"discriminator", disc_params(all)}};
+    std::map<std::string, std::map<std::string, bool>> reach;
+    for (const auto& [name, loss] : std::vector<std::pair<std::string, torch::Tensor>>{
+             {"world_model", wl.total}, {"discriminator", dl.total}, {"actor", al.actor}, {"critic", al.critic}})
+      for (const auto& [g, params] : groups) {
+        const auto grads = torch::autograd::grad({loss}, params, {}, /*retain_graph=*/true, false, /*allow_unused=*/true);
+        bool any = false;
+        for (const auto& gr : grads) any = any || (gr.defined() && gr.abs().sum().item<double>() > 0);
+        reach[name][g] = any;
+      }
+    return reach;
+  }
+
+  void add_synthetic_episodes(int episodes, int length) {
+    for (int e = 0; e < episodes; ++e)
+      for (auto* pool : {&agent_, &expert_})
+        pool->push_back({torch::randint(0, 256, {length, env_.image_size, env_.image_size, 3}, torch::kUInt8), torch::rand({length, 9}) * 2 - 1});
+    env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
+  }
+
+ private:
+  SensorConfig cfg_;
+  EnvSpec env_;
+  sim::Rng rng_;
+  long total_env_steps_;
+  wm::WorldModel model_{nullptr};
+  Policy policy_{nullptr};
+  torch::nn::Sequential critic_{nullptr};
+  sensor::Ensemble disc_{nullptr};
+  std::unique_ptr<torch::optim::AdamW> model_opt_, actor_opt_, critic_opt_;
+  std::vector<std::unique_ptr<torch::optim::AdamW>> disc_opts_;
+  std::vector<SeqEpisode> agent_, expert_;
+  std::vector<torch::Tensor> pending_images_, pending_actions_;
+  wm::LatentState state_;
+  torch::Tensor prev_action_;
+  long env_steps_seen_ = 0, iterations_ = 0;
+};
+
+int agent_seq_len(const LearnerContext& ctx) { return ctx.config.at("seq_len").get<int>() + 2; }
+
+MethodInfo make_method(const std::string& name, const std::string& summary, bool active, bool separate, std::vector<int> ens, double eps0,
+                       bool decoupled, const std::string& reward, bool bootstrap) {
+  MethodInfo m;
+  m.name = name;
+  m.summary = summary;
+  m.needs = {.images = true, .active_camera = active};
+  m.needs_expert_demos = true;
+  m.defaults = [=] {
+    // V-MAIL's schedule: train every 1000 env steps; the presets set the number of updates.
+    return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}},
+                {"agent", SensorConfig::defaults(active, separate, ens, eps0, decoupled, reward, bootstrap)}};
+  };
+  m.make = [](const LearnerContext& ctx) { return std::make_unique<SensorAgent>(ctx); };
+  return m;
+}
+
+}  // namespace
+
+std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const LearnerContext& ctx) {
+  SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.gradient_reach();
+}
+
+MethodInfo sensor_method() {
+  return make_method("sensor", "SENSOR: world model, separate motor/sensor actors, D-(5,3), eps-reward (eps0 0.1)", true, true, {5, 3}, 0.1, false,
+                     "log", true);
+}
+MethodInfo vmail_method() {
+  return make_method("vmail", "V-MAIL: world model, one actor, one discriminator, fixed camera", false, false, {1, 1}, 0.0, false, "prob", false);
+}
+MethodInfo vmail_as_method() {
+  return make_method("vmail-as", "V-MAIL with active sensing: one actor over concat(a^z, a^c)", true, false, {1, 1}, 0.0, false, "prob", false);
+}
+MethodInfo sensor_decoupled_method() {
+  return make_method("sensor-decoupled", "SENSOR with two RSSMs (motor, sensor) and a joint decoder", true, true, {5, 3}, 0.1, true, "log", true);
+}
+
+}  // namespace sb::agents

@@ -1,0 +1,25 @@
+// SENSOR (Huang et al., ICML 2024) and its model-based relatives as one agent with switches:
+//   sensor            active sensing, separate motor/sensor actors, D-(5,3), eps0 = 0.1
+//   vmail             fixed camera, one actor, one discriminator, plain D reward (V-MAIL)
+//   vmail-as          V-MAIL with camera actions from its single actor
+//   sensor-decoupled  SENSOR with two RSSMs (motor, sensor) and a joint decoder
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "agents/learner.hpp"
+
+namespace sb::agents {
+
+MethodInfo sensor_method();
+MethodInfo vmail_method();
+MethodInfo vmail_as_method();
+MethodInfo sensor_decoupled_method();
+
+// Test support: for an agent built from `ctx` and fed synthetic episodes, which parameter
+// groups (encoder, rssm, decoder, policy, critic, discriminator) get a non-zero gradient
+// from each loss (world_model, discriminator, actor, critic) of one iteration.
+std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const LearnerContext& ctx);
+
+}  // namespace sb::agents

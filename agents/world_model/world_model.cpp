@@ -1,0 +1,246 @@
+#include "agents/world_model/world_model.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace sb::agents::wm {
+
+namespace F = torch::nn::functional;
+
+WorldModelConfig parse_world_model(const nlohmann::json& j) {
+  WorldModelConfig c;
+  c.encoder = j.at("encoder");
+  c.depth = j.at("depth");
+  c.embed = j.at("embed");
+  c.deter = j.at("deter");
+  c.stoch = j.at("stoch");
+  c.hidden = j.at("hidden");
+  c.free_nats = j.at("free_nats");
+  c.kl_scale = j.at("kl_scale");
+  c.channels_last = j.at("channels_last");
+  if (c.encoder != "paper" && c.encoder != "vmail") throw std::invalid_argument("config key 'agent.world_model.encoder' must be paper or vmail");
+  return c;
+}
+
+nlohmann::json to_json(const WorldModelConfig& c) {
+  return {{"encoder", c.encoder}, {"depth", c.depth},         {"embed", c.embed},       {"deter", c.deter},
+          {"stoch", c.stoch},     {"hidden", c.hidden},       {"free_nats", c.free_nats}, {"kl_scale", c.kl_scale},
+          {"channels_last", c.channels_last}};
+}
+
+torch::Tensor preprocess(const torch::Tensor& images) {
+  const auto sizes = images.sizes();
+  const long n = images.numel() / (sizes[sizes.size() - 3] * sizes[sizes.size() - 2] * 3);
+  return images.reshape({n, sizes[sizes.size() - 3], sizes[sizes.size() - 2], 3}).permute({0, 3, 1, 2}).to(torch::kFloat).div(255.0).sub(0.5);
+}
+
+void glorot_init(torch::nn::Module& module) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : module.named_parameters()) {
+    if (p.key().find("bias") != std::string::npos) p.value().zero_();
+    else if (p.value().dim() >= 2) torch::nn::init::xavier_uniform_(p.value());
+  }
+}
+
+ConvEncoderImpl::ConvEncoderImpl(const WorldModelConfig& c) : channels_last(c.channels_last) {
+  const int d = c.depth;
+  std::vector<int> chans = c.encoder == "paper" ? std::vector<int>{d, 2 * d, 2 * d} : std::vector<int>{d, 2 * d, 4 * d, 8 * d};
+  torch::nn::Sequential seq;
+  int in = 3, size = 64;
+  for (int ch : chans) {
+    seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, ch, 4).stride(2)));
+    seq->push_back(torch::nn::ReLU());
+    in = ch;
+    size = (size - 4) / 2 + 1;
+  }
+  convs = register_module("convs", seq);
+  const int flat = in * size * size;
+  if (c.encoder == "paper") {
+    proj = register_module("proj", torch::nn::Linear(flat, c.embed));  // 2304 -> 1024 at depth 32
+    out_dims = c.embed;
+  } else {
+    out_dims = flat;  // 1024 at depth 32
+  }
+}
+
+torch::Tensor ConvEncoderImpl::forward(torch::Tensor x) {
+  if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+  x = convs->forward(x).flatten(1);
+  if (!proj.is_empty()) x = proj->forward(x);
+  return x;
+}
+
+ConvDecoderImpl::ConvDecoderImpl(const WorldModelConfig& c, int feat_dims) : width(32 * c.depth), channels_last(c.channels_last) {
+  const int d = c.depth;
+  fc = register_module("fc", torch::nn::Linear(feat_dims, width));
+  torch::nn::Sequential seq;
+  seq->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(width, 4 * d, 5).stride(2)));
+  seq->push_back(torch::nn::ReLU());
+  seq->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(4 * d, 2 * d, 5).stride(2)));
+  seq->push_back(torch::nn::ReLU());
+  seq->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(2 * d, d, 6).stride(2)));
+  seq->push_back(torch::nn::ReLU());
+  seq->push_back(torch::nn::ConvTranspose2d(torch::nn::ConvTranspose2dOptions(d, 3, 6).stride(2)));
+  deconvs = register_module("deconvs", seq);
+}
+
+torch::Tensor ConvDecoderImpl::forward(torch::Tensor feat) {
+  torch::Tensor x = fc->forward(feat).reshape({-1, width, 1, 1});
+  if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+  return deconvs->forward(x).contiguous();
+}
+
+RssmImpl::RssmImpl(int stoch_, int deter_, int hidden_, int action_dims, int embed_dims) : stoch(stoch_), deter(deter_), hidden(hidden_) {
+  img_in = register_module("img_in", torch::nn::Linear(stoch + action_dims, hidden));
+  cell = register_module("cell", torch::nn::GRUCell(hidden, deter));
+  img_out = register_module("img_out", torch::nn::Linear(deter, hidden));
+  img_dist = register_module("img_dist", torch::nn::Linear(hidden, 2 * stoch));
+  obs_out = register_module("obs_out", torch::nn::Linear(deter + embed_dims, hidden));
+  obs_dist = register_module("obs_dist", torch::nn::Linear(hidden, 2 * stoch));
+}
+
+State RssmImpl::initial(long batch) const {
+  const auto z = [&](int n) { return torch::zeros({batch, n}); };
+  return {z(stoch), z(stoch), z(stoch), z(deter)};
+}
+
+namespace {
+State gaussian_state(const torch::Tensor& stats, const torch::Tensor& deter, bool sample) {
+  auto parts = stats.chunk(2, -1);
+  const torch::Tensor mean = parts[0], std = F::softplus(parts[1]) + 0.1;
+  return {mean, std, sample ? mean + std * torch::randn_like(std) : mean, deter};
+}
+}  // namespace
+
+State RssmImpl::img_step(const State& prev, const torch::Tensor& action, bool sample) {
+  torch::Tensor x = F::elu(img_in->forward(torch::cat({prev.stoch, action}, -1)));
+  const torch::Tensor d = cell->forward(x, prev.deter);
+  x = F::elu(img_out->forward(d));
+  return gaussian_state(img_dist->forward(x), d, sample);
+}
+
+std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
+  const State prior = img_step(prev, action, sample);
+  const torch::Tensor x = F::elu(obs_out->forward(torch::cat({prior.deter, embed}, -1)));
+  return {gaussian_state(obs_dist->forward(x), prior.deter, sample), prior};
+}
+
+torch::Tensor gaussian_kl(const State& post, const State& prior) {
+  const torch::Tensor var_ratio = (post.std / prior.std).pow(2);
+  const torch::Tensor t1 = ((post.mean - prior.mean) / prior.std).pow(2);
+  return (0.5 * (var_ratio + t1 - 1 - var_ratio.log())).sum(-1);
+}
+
+torch::Tensor LatentState::feat() const {
+  std::vector<torch::Tensor> f;
+  for (const auto& p : parts) f.push_back(p.feat());
+  return f.size() == 1 ? f[0] : torch::cat(f, -1);
+}
+
+LatentState LatentState::detach() const {
+  LatentState out;
+  for (const auto& p : parts) out.parts.push_back(p.detach());
+  return out;
+}
+
+WorldModelImpl::WorldModelImpl(const WorldModelConfig& c) : cfg(c) {
+  encoder = register_module("encoder", ConvEncoder(c));
+  const int n = c.decoupled ? 2 : 1;
+  for (int i = 0; i < n; ++i) {
+    const int adims = !c.decoupled ? c.action_dims : (i == 0 ? c.motor_dims : c.action_dims - c.motor_dims);
+    rssms.push_back(register_module("rssm" + std::to_string(i), Rssm(c.stoch, c.deter, c.hidden, adims, encoder->out_dims)));
+  }
+  decoder = register_module("decoder", ConvDecoder(c, feat_dims()));
+  glorot_init(*this);
+}
+
+int WorldModelImpl::feat_dims() const { return static_cast<int>(rssms.size()) * (cfg.stoch + cfg.deter); }
+
+std::vector<std::pair<int, int>> WorldModelImpl::part_ranges() const {
+  std::vector<std::pair<int, int>> r;
+  const int f = cfg.stoch + cfg.deter;
+  for (std::size_t i = 0; i < rssms.size(); ++i) r.emplace_back(static_cast<int>(i) * f, f);
+  return r;
+}
+
+LatentState WorldModelImpl::initial(long batch) const {
+  LatentState s;
+  for (const auto& r : rssms) s.parts.push_back(r->initial(batch));
+  return s;
+}
+
+namespace {
+// The action slice that drives RSSM part i.
+torch::Tensor action_part(const WorldModelConfig& c, std::size_t parts, std::size_t i, const torch::Tensor& action) {
+  if (parts == 1) return action;
+  return i == 0 ? action.narrow(-1, 0, c.motor_dims) : action.narrow(-1, c.motor_dims, c.action_dims - c.motor_dims);
+}
+}  // namespace
+
+LatentState WorldModelImpl::img_step(const LatentState& prev, const torch::Tensor& action) {
+  LatentState next;
+  for (std::size_t i = 0; i < rssms.size(); ++i) next.parts.push_back(rssms[i]->img_step(prev.parts[i], action_part(cfg, rssms.size(), i, action)));
+  return next;
+}
+
+LatentState WorldModelImpl::obs_step(const LatentState& prev, const torch::Tensor& action, const torch::Tensor& embed, LatentState* prior,
+                                     bool sample) {
+  LatentState post;
+  if (prior) prior->parts.clear();
+  for (std::size_t i = 0; i < rssms.size(); ++i) {
+    auto [po, pr] = rssms[i]->obs_step(prev.parts[i], action_part(cfg, rssms.size(), i, action), embed, sample);
+    post.parts.push_back(po);
+    if (prior) prior->parts.push_back(pr);
+  }
+  return post;
+}
+
+WorldModelImpl::Observed WorldModelImpl::observe(const torch::Tensor& embed, const torch::Tensor& action) {
+  const long B = embed.size(0), T = embed.size(1);
+  LatentState state = initial(B);
+  std::vector<std::vector<State>> posts(rssms.size()), priors(rssms.size());
+  for (long t = 0; t < T; ++t) {
+    LatentState prior;
+    state = obs_step(state, action.select(1, t), embed.select(1, t), &prior);
+    for (std::size_t i = 0; i < rssms.size(); ++i) {
+      posts[i].push_back(state.parts[i]);
+      priors[i].push_back(prior.parts[i]);
+    }
+  }
+  auto stack = [](const std::vector<State>& seq) {
+    std::vector<torch::Tensor> m, s, z, d;
+    for (const auto& st : seq) m.push_back(st.mean), s.push_back(st.std), z.push_back(st.stoch), d.push_back(st.deter);
+    return State{torch::stack(m, 1), torch::stack(s, 1), torch::stack(z, 1), torch::stack(d, 1)};
+  };
+  Observed out;
+  std::vector<torch::Tensor> feats;
+  for (std::size_t i = 0; i < rssms.size(); ++i) {
+    out.post.push_back(stack(posts[i]));
+    out.prior.push_back(stack(priors[i]));
+    feats.push_back(out.post.back().feat());
+    const State& p = out.post.back();
+    out.flat_post.parts.push_back({p.mean.flatten(0, 1), p.std.flatten(0, 1), p.stoch.flatten(0, 1), p.deter.flatten(0, 1)});
+  }
+  out.post_feat = feats.size() == 1 ? feats[0] : torch::cat(feats, -1);
+  return out;
+}
+
+WorldModelImpl::Loss WorldModelImpl::loss(const torch::Tensor& images, const torch::Tensor& action) {
+  const long B = images.size(0), T = images.size(1);
+  const torch::Tensor x = preprocess(images);                    // [B*T, 3, 64, 64], one pass
+  const torch::Tensor embed = encoder->forward(x).reshape({B, T, -1});
+  Loss l;
+  l.observed = observe(embed, action);
+  const torch::Tensor recon = decoder->forward(l.observed.post_feat.flatten(0, 1));
+  // Normal(mean, 1) log-likelihood summed over pixels, averaged over batch and time.
+  const torch::Tensor log_lik = (-0.5 * (recon - x).pow(2) - 0.5 * std::log(2 * M_PI)).sum({1, 2, 3}).mean();
+  torch::Tensor kl = torch::zeros({});
+  for (std::size_t i = 0; i < rssms.size(); ++i) kl = kl + gaussian_kl(l.observed.post[i], l.observed.prior[i]).mean();
+  l.recon = -log_lik;
+  l.kl = kl;
+  // Free nats clamp the batch-and-time mean KL (V-MAIL / Dreamer v1).
+  l.total = cfg.kl_scale * torch::clamp_min(kl, cfg.free_nats) + l.recon;
+  return l;
+}
+
+}  // namespace sb::agents::wm

@@ -1,0 +1,123 @@
+// `sensorbench bench-train`: milliseconds per training iteration of a method at a preset's
+// sizes, split into world model, discriminator and actor-critic parts (medians).
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "agents/runtime.hpp"
+#include "benchmarks/cli_common.hpp"
+#include "benchmarks/commands.hpp"
+#include "benchmarks/config.hpp"
+#include "benchmarks/datasets.hpp"
+#include "benchmarks/methods.hpp"
+#include "benchmarks/run_loop.hpp"
+
+namespace sb::bench {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct BenchTrainOptions {
+  std::string method = "sensor", env = "cheetah", view = "d5a60e-20", preset = "paper";
+  std::vector<std::string> sets;
+  int iters = 3, warmup = 1, threads = 1;
+  bool json = false;
+};
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+void run_bench_train(const BenchTrainOptions& o) {
+  const agents::MethodInfo& method = find_method(o.method);
+  checked_env(o.env);
+  const std::string view = sim::format_viewpoint(checked_view(o.view));
+  std::vector<std::string> sets = o.sets;
+  if (method.defaults()["agent"].contains("prefill")) sets.push_back("agent.prefill=0");  // train from the first call
+  nlohmann::json config = resolve_config(method, o.env, view, 0, o.preset, sets);
+  agents::set_compute_threads(o.threads);
+  agents::seed_torch(0);
+
+  // Stand-in data with the real shapes: random-policy episodes as the "expert".
+  const fs::path tmp = fs::temp_directory_path() / ("sb-bench-train-" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  agents::DataPaths data;
+  if (method.needs_expert_demos || method.needs_prior_data) {
+    DemoRequest r;
+    r.env = o.env;
+    r.policy = "random";
+    r.episodes = 2;
+    r.quiet = true;
+    r.time_limit = config["run"]["time_limit"];
+    r.image_size = config["sim"]["image_size"];
+    record_dataset(r, tmp / "random.h5");
+    data.expert_demos = data.prior_expert_view = data.prior_agent_view = tmp / "random.h5";
+  }
+  auto learner = make_learner(config, data);
+  sim::Env env(make_env_config(config, method.needs));
+  for (int episode = 0; episode < 2; ++episode) {
+    sim::Observation obs = env.reset(episode);
+    learner->begin_episode(obs, false);
+    for (;;) {
+      const sim::Action a = learner->act(obs, false);
+      const sim::Step s = env.step(a);
+      learner->observe(obs, a, s);
+      obs = s.obs;
+      if (s.terminated || s.truncated) break;
+    }
+  }
+  const agents::TrainProgress progress{1000, config["run"]["env_steps"].get<long>()};
+  std::map<std::string, std::vector<double>> parts;
+  std::vector<double> totals;
+  for (int i = 0; i < o.warmup + o.iters; ++i) {
+    const auto t0 = Clock::now();
+    const agents::Scalars s = learner->train(1, progress);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (s.empty()) throw std::runtime_error("the learner did not train (not enough data?)");
+    if (i < o.warmup) continue;  // oneDNN primitive creation, allocator growth (deps.md P11)
+    totals.push_back(ms);
+    for (const auto& [k, v] : s)
+      if (k.size() > 3 && k.substr(k.size() - 3) == "_ms") parts[k].push_back(v);
+  }
+  fs::remove_all(tmp);
+  const auto& agent = config["agent"];
+  std::printf("%s on %s, preset %s, %d thread(s): %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
+              o.env.c_str(), o.preset.c_str(), o.threads, median(totals), o.iters, o.warmup);
+  for (const auto& [k, v] : parts) std::printf("  %-18s %10.1f ms\n", k.c_str(), median(v));
+  if (o.json) {
+    nlohmann::json j = {{"method", o.method}, {"env", o.env},          {"preset", o.preset},         {"threads", o.threads},
+                        {"iters", o.iters},   {"ms_per_iteration", median(totals)}, {"iteration_runs_ms", totals}};
+    for (const auto& [k, v] : parts) j[k] = median(v);
+    for (const char* k : {"world_model_ms", "discriminator_ms", "actor_critic_ms"})
+      if (!j.contains(k)) j[k] = 0.0;
+    if (agent.contains("batch_size")) j["batch_size"] = agent["batch_size"];
+    if (agent.contains("seq_len")) j["seq_len"] = agent["seq_len"];
+    if (agent.contains("world_model")) j["world_model"] = agent["world_model"];
+    std::printf("%s\n", j.dump().c_str());
+  }
+}
+
+}  // namespace
+
+void add_bench_train_command(CLI::App& app) {
+  auto o = std::make_shared<BenchTrainOptions>();
+  CLI::App* cmd = app.add_subcommand("bench-train", "Time full training iterations of a method at a preset's sizes");
+  cmd->add_option("--method", o->method, "method")->capture_default_str();
+  cmd->add_option("--env", o->env, "walker or cheetah")->capture_default_str();
+  cmd->add_option("--view", o->view, "start view")->capture_default_str();
+  cmd->add_option("--preset", o->preset, "preset whose sizes to time")->capture_default_str();
+  cmd->add_option("--set", o->sets, "config override (repeatable)");
+  cmd->add_option("--iters", o->iters, "timed iterations")->capture_default_str()->check(CLI::Range(1, 10000));
+  cmd->add_option("--warmup", o->warmup, "untimed iterations first")->capture_default_str()->check(CLI::Range(0, 100));
+  cmd->add_option("--threads", o->threads, "compute threads")->capture_default_str()->check(CLI::Range(1, 64));
+  cmd->add_flag("--json", o->json, "print one JSON object as the last line");
+  cmd->callback([o] { run_bench_train(*o); });
+}
+
+}  // namespace sb::bench

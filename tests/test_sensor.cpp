@@ -1,0 +1,255 @@
+// The model-based family: module shapes, the eps schedule and reward, select-and-drop, the
+// K-step return by hand, gradient ownership, checkpoint round trip, and a smoke run of every
+// registered method through the harness.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <set>
+
+#include "agents/dataset.hpp"
+#include "agents/sensor/discriminator.hpp"
+#include "agents/sensor/objectives.hpp"
+#include "agents/sensor/sensor_agent.hpp"
+#include "agents/world_model/world_model.hpp"
+#include "benchmarks/config.hpp"
+#include "benchmarks/csv.hpp"
+#include "benchmarks/datasets.hpp"
+#include "benchmarks/methods.hpp"
+#include "benchmarks/run_loop.hpp"
+
+using namespace sb;
+namespace fs = std::filesystem;
+
+TEST(WorldModel, ShapesThroughEveryModule) {
+  for (const char* encoder : {"paper", "vmail"}) {
+    agents::wm::WorldModelConfig c;
+    c.encoder = encoder;
+    c.depth = 8;
+    c.embed = 64;
+    agents::wm::WorldModel model(c);
+    const torch::Tensor images = torch::randint(0, 256, {2, 5, 64, 64, 3}, torch::kUInt8);
+    const torch::Tensor x = agents::wm::preprocess(images);
+    EXPECT_EQ(x.sizes(), (std::vector<long>{10, 3, 64, 64}));
+    EXPECT_LE(x.max().item<double>(), 0.5);
+    const torch::Tensor e = model->encoder->forward(x);
+    EXPECT_EQ(e.size(1), std::string(encoder) == "paper" ? 64 : 8 * 8 * 2 * 2);  // vmail: 2x2x(8 depth)
+    const auto obs = model->observe(e.reshape({2, 5, -1}), torch::zeros({2, 5, 9}));
+    EXPECT_EQ(obs.post_feat.sizes(), (std::vector<long>{2, 5, 230}));
+    EXPECT_EQ(obs.flat_post.feat().sizes(), (std::vector<long>{10, 230}));
+    EXPECT_EQ(model->decoder->forward(obs.post_feat.flatten(0, 1)).sizes(), (std::vector<long>{10, 3, 64, 64}));
+    const auto loss = model->loss(images, torch::zeros({2, 5, 9}));
+    EXPECT_TRUE(std::isfinite(loss.total.item<double>()));
+    EXPECT_GE(loss.total.item<double>(), 3.0);  // free nats floor on the KL term
+  }
+  agents::wm::WorldModelConfig paper;
+  EXPECT_EQ(agents::wm::WorldModel(paper)->encoder->out_dims, 1024);  // 2304 -> linear -> 1024
+  paper.encoder = "vmail";
+  EXPECT_EQ(agents::wm::WorldModel(paper)->encoder->out_dims, 1024);  // 2x2x256
+  agents::wm::WorldModelConfig dec;
+  dec.depth = 4;
+  dec.decoupled = true;
+  agents::wm::WorldModel two(dec);
+  EXPECT_EQ(two->feat_dims(), 460);
+  EXPECT_EQ(two->rssms.size(), 2u);
+  EXPECT_EQ(two->rssms[0]->img_in->options.in_features(), 30 + 6);  // motor RSSM: a^z
+  EXPECT_EQ(two->rssms[1]->img_in->options.in_features(), 30 + 3);  // sensor RSSM: a^c
+}
+
+TEST(Objectives, EpsScheduleIsLinearFromPlusToMinusEps0) {
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 0, 1000), 0.1);
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 500, 1000), 0.0);
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 750, 1000), -0.05);
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 1000, 1000), -0.1);
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 5000, 1000), -0.1);
+  EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.0, 300, 1000), 0.0);
+}
+
+TEST(Objectives, EpsRewardIsMeanPlusEpsStdClamped) {
+  const torch::Tensor probs = torch::tensor({{0.2f, 0.4f, 0.0f}, {0.4f, 0.8f, 0.0f}});  // [heads, N]
+  const torch::Tensor r = agents::sensor::eps_reward(probs, 0.5);
+  EXPECT_NEAR(r[0].item<double>(), 0.3 + 0.5 * 0.1, 1e-6);
+  EXPECT_NEAR(r[1].item<double>(), 0.6 + 0.5 * 0.2, 1e-6);
+  EXPECT_NEAR(r[2].item<double>(), 1e-6, 1e-9);  // clamped before the log
+  const torch::Tensor low = agents::sensor::eps_reward(torch::tensor({{0.0f}, {0.02f}}), -2.0);
+  EXPECT_NEAR(low[0].item<double>(), 1e-6, 1e-9);  // mu - 2 sigma < 0
+  EXPECT_NEAR(agents::sensor::eps_reward(torch::tensor({{0.7f}}), 0.5)[0].item<double>(), 0.7, 1e-6);  // one head: sigma = 0
+}
+
+TEST(Objectives, SelectAndDropPicksN2DistinctHeads) {
+  sim::Rng rng(1);
+  std::vector<int> counts(5, 0);
+  for (int i = 0; i < 3000; ++i) {
+    const auto heads = agents::sensor::select_heads(5, 3, rng);
+    ASSERT_EQ(heads.size(), 3u);
+    EXPECT_EQ(std::set<long>(heads.begin(), heads.end()).size(), 3u);
+    for (long h : heads) {
+      ASSERT_GE(h, 0);
+      ASSERT_LT(h, 5);
+      ++counts[h];
+    }
+  }
+  for (int c : counts) EXPECT_NEAR(c / 3000.0, 0.6, 0.05);  // each head is kept 3/5 of the time
+  EXPECT_EQ(agents::sensor::select_heads(5, 5, rng), (std::vector<long>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(agents::sensor::select_heads(1, 1, rng), (std::vector<long>{0}));
+  EXPECT_THROW(agents::sensor::select_heads(3, 4, rng), std::invalid_argument);
+}
+
+TEST(Objectives, KStepReturnByHand) {
+  const torch::Tensor r = torch::tensor({{1.0f}, {2.0f}, {3.0f}});
+  const torch::Tensor v = torch::tensor({{10.0f}, {20.0f}, {30.0f}, {40.0f}});
+  // K = 2, gamma 0.5: v0 = 1 + 0.5*2 + 0.25*30; v1 = 2 + 0.5*3 + 0.25*40; v2 = 3 + 0.5*40.
+  const torch::Tensor boot = agents::sensor::k_step_returns(r, v, 0.5, 2, true);
+  EXPECT_NEAR(boot[0][0].item<double>(), 9.5, 1e-6);
+  EXPECT_NEAR(boot[1][0].item<double>(), 13.5, 1e-6);
+  EXPECT_NEAR(boot[2][0].item<double>(), 23.0, 1e-6);
+  const torch::Tensor mc = agents::sensor::k_step_returns(r, v, 0.5, 2, false);
+  EXPECT_NEAR(mc[0][0].item<double>(), 2.0, 1e-6);
+  EXPECT_NEAR(mc[1][0].item<double>(), 3.5, 1e-6);
+  EXPECT_NEAR(mc[2][0].item<double>(), 3.0, 1e-6);
+  // K = H: the whole remaining horizon, then V at the end.
+  const torch::Tensor full = agents::sensor::k_step_returns(r, v, 1.0, 3, true);
+  EXPECT_NEAR(full[0][0].item<double>(), 1 + 2 + 3 + 40, 1e-6);
+}
+
+TEST(Discriminator, BatchedHeadsMatchOneAtATimeAndPenaltyIsDifferentiable) {
+  agents::sensor::Ensemble d(4, 7, 16, 2);
+  const torch::Tensor x = torch::randn({5, 7});
+  const torch::Tensor all = d->logits_all(x);
+  ASSERT_EQ(all.sizes(), (std::vector<long>{4, 5}));
+  for (long h = 0; h < 4; ++h) EXPECT_TRUE(torch::allclose(d->logits(x, {h})[0], all[h], 1e-5, 1e-6));
+  const torch::Tensor gp = agents::sensor::parameter_gradient_penalty(d, torch::randn({6, 7}), torch::randn({5, 7}), {1, 3});
+  const auto g = torch::autograd::grad({gp}, d->head_parameters(1), {}, true, false, true);
+  EXPECT_TRUE(g[0].defined() && g[0].abs().sum().item<double>() > 0);  // second order reaches the head
+  const auto dropped = torch::autograd::grad({gp}, d->head_parameters(0), {}, true, false, true);
+  EXPECT_FALSE(dropped[0].defined() && dropped[0].abs().sum().item<double>() > 0);  // a dropped head is untouched
+}
+
+namespace {
+
+nlohmann::json smoke_agent_config(const std::string& method) {
+  return bench::resolve_config(bench::find_method(method), "walker", "d5a60e-20", 0, "smoke", {})["agent"];
+}
+
+agents::LearnerContext smoke_context(const std::string& method) {
+  agents::LearnerContext ctx;
+  ctx.config = smoke_agent_config(method);
+  ctx.env.env = "walker";
+  ctx.env.proprio_size = 24;
+  ctx.total_env_steps = 1000;
+  ctx.seed = 3;
+  return ctx;
+}
+
+}  // namespace
+
+TEST(SensorAgent, GradientsGoOnlyWhereTheyBelong) {
+  for (const char* method : {"sensor", "vmail", "sensor-decoupled"}) {
+    auto reach = agents::sensor_gradient_reach(smoke_context(method));
+    SCOPED_TRACE(method);
+    // The world-model loss trains the encoder, RSSM and decoder only.
+    EXPECT_TRUE(reach["world_model"]["encoder"]);
+    EXPECT_TRUE(reach["world_model"]["rssm"]);
+    EXPECT_TRUE(reach["world_model"]["decoder"]);
+    EXPECT_FALSE(reach["world_model"]["policy"]);
+    EXPECT_FALSE(reach["world_model"]["critic"]);
+    EXPECT_FALSE(reach["world_model"]["discriminator"]);
+    // The discriminator loss never moves the actors or the model (its inputs are detached).
+    EXPECT_TRUE(reach["discriminator"]["discriminator"]);
+    EXPECT_FALSE(reach["discriminator"]["policy"]);
+    EXPECT_FALSE(reach["discriminator"]["encoder"]);
+    EXPECT_FALSE(reach["discriminator"]["rssm"]);
+    // The actor loss reaches the policy (and G_z, G_c in it) through the dynamics, but never the
+    // encoder: imagination starts from detached posteriors.
+    EXPECT_TRUE(reach["actor"]["policy"]);
+    EXPECT_FALSE(reach["actor"]["encoder"]);
+    EXPECT_FALSE(reach["actor"]["decoder"]);
+    // The critic regresses detached targets from detached features.
+    EXPECT_TRUE(reach["critic"]["critic"]);
+    EXPECT_FALSE(reach["critic"]["policy"]);
+    EXPECT_FALSE(reach["critic"]["rssm"]);
+    EXPECT_FALSE(reach["critic"]["discriminator"]);
+  }
+}
+
+namespace {
+
+struct MethodRunTest : ::testing::Test {
+  static inline fs::path dir, demos;
+  static void SetUpTestSuite() {
+    dir = fs::temp_directory_path() / ("sb-methods-" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    demos = dir / "random.h5";  // stands in for expert data: shapes are what matters here
+    bench::DemoRequest r;
+    r.env = "walker";
+    r.policy = "random";
+    r.episodes = 2;
+    r.time_limit = 100;
+    r.quiet = true;
+    bench::record_dataset(r, demos);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir); }
+};
+
+}  // namespace
+
+TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
+  for (const auto& m : bench::methods()) {
+    SCOPED_TRACE(m.name);
+    bench::RunRequest req;
+    req.config = bench::resolve_config(m, "walker", "d5a60e-20", 0, "smoke", {});
+    req.dir = dir / m.name;
+    req.quiet = true;
+    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
+    bench::run_training(req);
+    const auto rows = bench::read_csv(req.dir / "eval.csv");
+    ASSERT_EQ(rows.size(), 4u);
+    for (std::size_t r = 1; r < rows.size(); ++r) EXPECT_TRUE(std::isfinite(std::stod(rows[r][2])));
+    EXPECT_EQ(bench::read_json_file(req.dir / "status.json")["state"], "finished");
+    // The exported policy evaluates.
+    auto learner = bench::make_learner(req.config, {});
+    learner->import_policy(req.dir / "policy.pt");
+    const auto result = bench::evaluate(*learner, bench::make_env_config(req.config, m.needs), 1, 0);
+    EXPECT_TRUE(std::isfinite(result.mean()));
+    if (m.needs.active_camera) EXPECT_EQ(result.cameras[0].size(), 51u);
+  }
+}
+
+TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
+  for (const char* method : {"sensor", "bc"}) {
+    SCOPED_TRACE(method);
+    const nlohmann::json cfg = bench::resolve_config(bench::find_method(method), "walker", "d5a60e-20", 0, "smoke", {});
+    agents::DataPaths data;
+    data.expert_demos = demos;
+    auto a = bench::make_learner(cfg, data);
+    sim::Env env(bench::make_env_config(cfg, bench::find_method(method).needs));
+    for (int e = 0; e < 3; ++e) {
+      sim::Observation obs = env.reset(e);
+      a->begin_episode(obs, false);
+      for (;;) {
+        const sim::Action act = a->act(obs, false);
+        const sim::Step s = env.step(act);
+        a->observe(obs, act, s);
+        obs = s.obs;
+        if (s.truncated || s.terminated) break;
+      }
+    }
+    a->train(2, {300, 1000});
+    const fs::path ck = dir / (std::string("ck-") + method);
+    fs::create_directories(ck);
+    a->save(ck);
+    // The original continues from the saved state...
+    const auto sa = a->train(1, {300, 1000});
+    // ...and a fresh learner loaded from the checkpoint (RNG states included) makes the same update.
+    auto b = bench::make_learner(cfg, data);
+    b->load(ck);
+    const auto sb = b->train(1, {300, 1000});
+    ASSERT_FALSE(sa.empty());
+    for (const auto& [k, v] : sa)
+      if (k.find("_ms") == std::string::npos) EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
+    const sim::Observation obs = env.reset(99);
+    a->begin_episode(obs, true);
+    b->begin_episode(obs, true);
+    EXPECT_EQ(a->act(obs, true).motor, b->act(obs, true).motor);
+  }
+}
