@@ -7,6 +7,7 @@
 
 #include "benchmarks/cli_common.hpp"
 #include "benchmarks/commands.hpp"
+#include "benchmarks/stats.hpp"
 
 namespace sb::bench {
 
@@ -27,11 +28,6 @@ struct BenchEnvOptions {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // Control steps per second under a random policy; episode resets are excluded from the clock.
 double rollout_rate(sim::Env& env, int steps, std::uint64_t seed) {

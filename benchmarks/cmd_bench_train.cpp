@@ -9,6 +9,7 @@
 #include "agents/runtime.hpp"
 #include "benchmarks/cli_common.hpp"
 #include "benchmarks/commands.hpp"
+#include "benchmarks/stats.hpp"
 #include "benchmarks/config.hpp"
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
@@ -28,11 +29,6 @@ struct BenchTrainOptions {
   bool json = false;
 };
 
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 void run_bench_train(const BenchTrainOptions& o) {
   const agents::MethodInfo& method = find_method(o.method);
@@ -61,17 +57,7 @@ void run_bench_train(const BenchTrainOptions& o) {
   }
   auto learner = make_learner(config, data);
   sim::Env env(make_env_config(config, method.needs));
-  for (int episode = 0; episode < 2; ++episode) {
-    sim::Observation obs = env.reset(episode);
-    learner->begin_episode(obs, false);
-    for (;;) {
-      const sim::Action a = learner->act(obs, false);
-      const sim::Step s = env.step(a);
-      learner->observe(obs, a, s);
-      obs = s.obs;
-      if (s.terminated || s.truncated) break;
-    }
-  }
+  for (int episode = 0; episode < 2; ++episode) collect_episode(*learner, env, episode);
   const agents::TrainProgress progress{1000, config["run"]["env_steps"].get<long>()};
   std::map<std::string, std::vector<double>> parts;
   std::vector<double> totals;

@@ -194,6 +194,18 @@ double EvalResult::mean_view_error(bool final) const {
   return cameras.empty() ? NAN : sum / cameras.size();
 }
 
+void collect_episode(agents::Learner& learner, sim::Env& env, std::uint64_t seed) {
+  sim::Observation obs = env.reset(seed);
+  learner.begin_episode(obs, false);
+  for (;;) {
+    const sim::Action a = learner.act(obs, false);
+    const sim::Step s = env.step(a);
+    learner.observe(obs, a, s);
+    obs = s.obs;
+    if (s.terminated || s.truncated) break;
+  }
+}
+
 EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed) {
   sim::Env env(env_config);
   EvalResult result;

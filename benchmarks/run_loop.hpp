@@ -39,6 +39,9 @@ struct EvalResult {
 // K episodes with deterministic actions from the config's start view, with fixed seeds.
 EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed);
 
+// One training episode with the learner's exploratory actions, every transition observed.
+void collect_episode(agents::Learner& learner, sim::Env& env, std::uint64_t seed);
+
 // Seeds for training episode i and evaluation episode k of a run.
 std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode);
 std::uint64_t eval_episode_seed(std::uint64_t run_seed, int episode);

@@ -211,7 +211,7 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
     learner->import_policy(req.dir / "policy.pt");
     const auto result = bench::evaluate(*learner, bench::make_env_config(req.config, m.needs), 1, 0);
     EXPECT_TRUE(std::isfinite(result.mean()));
-    if (m.needs.active_camera) EXPECT_EQ(result.cameras[0].size(), 51u);
+    EXPECT_EQ(result.cameras[0].size(), 51u);  // the start and 50 agent steps
   }
 }
 
@@ -223,17 +223,7 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
     data.expert_demos = demos;
     auto a = bench::make_learner(cfg, data);
     sim::Env env(bench::make_env_config(cfg, bench::find_method(method).needs));
-    for (int e = 0; e < 3; ++e) {
-      sim::Observation obs = env.reset(e);
-      a->begin_episode(obs, false);
-      for (;;) {
-        const sim::Action act = a->act(obs, false);
-        const sim::Step s = env.step(act);
-        a->observe(obs, act, s);
-        obs = s.obs;
-        if (s.truncated || s.terminated) break;
-      }
-    }
+    for (int e = 0; e < 3; ++e) bench::collect_episode(*a, env, e);
     a->train(2, {300, 1000});
     const fs::path ck = dir / (std::string("ck-") + method);
     fs::create_directories(ck);
@@ -245,8 +235,11 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
     b->load(ck);
     const auto sb = b->train(1, {300, 1000});
     ASSERT_FALSE(sa.empty());
-    for (const auto& [k, v] : sa)
-      if (k.find("_ms") == std::string::npos) EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
+    for (const auto& [k, v] : sa) {
+      if (k.find("_ms") == std::string::npos) {
+        EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
+      }
+    }
     const sim::Observation obs = env.reset(99);
     a->begin_episode(obs, true);
     b->begin_episode(obs, true);

@@ -24,26 +24,7 @@ struct SacConfig {
 
 };
 
-nlohmann::json to_json(const SacConfig& c) {
-  return {{"hidden", c.hidden},     {"actor_lr", c.actor_lr},     {"critic_lr", c.critic_lr},         {"alpha_lr", c.alpha_lr},
-          {"batch_size", c.batch_size}, {"gamma", c.gamma},         {"tau", c.tau},                   {"initial_alpha", c.initial_alpha},
-          {"buffer_size", c.buffer_size}, {"random_steps", c.random_steps}};
-}
-
-SacConfig parse_config(const nlohmann::json& j) {
-  SacConfig c;
-  c.hidden = j.at("hidden").get<std::vector<int>>();
-  c.actor_lr = j.at("actor_lr");
-  c.critic_lr = j.at("critic_lr");
-  c.alpha_lr = j.at("alpha_lr");
-  c.batch_size = j.at("batch_size");
-  c.gamma = j.at("gamma");
-  c.tau = j.at("tau");
-  c.initial_alpha = j.at("initial_alpha");
-  c.buffer_size = j.at("buffer_size");
-  c.random_steps = j.at("random_steps");
-  return c;
-}
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SacConfig, hidden, actor_lr, critic_lr, alpha_lr, batch_size, gamma, tau, initial_alpha, buffer_size, random_steps)
 
 // Tanh-squashed Gaussian policy.
 struct ActorImpl : torch::nn::Module {
@@ -123,7 +104,7 @@ torch::Tensor to_tensor(const std::vector<double>& v) {
 class SacState final : public Learner {
  public:
   explicit SacState(const LearnerContext& ctx)
-      : cfg_(parse_config(ctx.config)),
+      : cfg_(ctx.config.get<SacConfig>()),
         obs_dims_(ctx.env.proprio_size),
         act_dims_(ctx.env.motor_dims),
         actor_(obs_dims_, act_dims_, cfg_.hidden),
@@ -279,7 +260,7 @@ MethodInfo sac_state_method() {
   m.needs = {.images = false, .active_camera = false};
   m.defaults = [] {
     // One update per agent step (train every action_repeat env steps).
-    return nlohmann::json{{"run", {{"train_every", 2}, {"updates_per_train", 1}}}, {"agent", to_json(SacConfig{})}};
+    return nlohmann::json{{"run", {{"train_every", 2}, {"updates_per_train", 1}}}, {"agent", SacConfig{}}};
   };
   m.make = [](const LearnerContext& ctx) { return std::make_unique<SacState>(ctx); };
   return m;

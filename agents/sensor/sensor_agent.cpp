@@ -28,7 +28,7 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 struct SensorConfig {
-  json world_model;
+  json world_model = wm::to_json(wm::WorldModelConfig{});
   bool active_sensing = true, separate_actors = true, decoupled = false;
   std::vector<int> ensemble{5, 3};
   double eps0 = 0.1;
@@ -44,62 +44,25 @@ struct SensorConfig {
   int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
   long prefill = 5000;          // env steps of uniform random actions before training
 
-  static json defaults(bool active, bool separate, std::vector<int> ens, double eps0, bool decoupled, const std::string& reward, bool bootstrap) {
-    wm::WorldModelConfig w;
-    SensorConfig c;
-    return {{"world_model", wm::to_json(w)},
-            {"active_sensing", active},   {"separate_actors", separate}, {"decoupled", decoupled},
-            {"ensemble", ens},             {"eps0", eps0},                {"reward", reward},
-            {"bootstrap", bootstrap},      {"horizon", c.horizon},        {"return_k", c.return_k},
-            {"gamma", c.gamma},            {"batch_size", c.batch_size},  {"seq_len", c.seq_len},
-            {"model_lr", c.model_lr},      {"disc_lr", c.disc_lr},        {"actor_lr", c.actor_lr},
-            {"critic_lr", c.critic_lr},    {"weight_decay", c.weight_decay}, {"grad_clip", c.grad_clip},
-            {"gp_weight", c.gp_weight},    {"expl_noise", c.expl_noise},  {"min_reward", c.min_reward},
-            {"actor_units", c.actor_units}, {"actor_layers", c.actor_layers}, {"critic_units", c.critic_units},
-            {"critic_layers", c.critic_layers}, {"disc_units", c.disc_units}, {"disc_layers", c.disc_layers},
-            {"state_units", c.state_units}, {"prefill", c.prefill}};
-  }
-
-  static SensorConfig parse(const json& j) {
-    SensorConfig c;
-    c.world_model = j.at("world_model");
-    c.active_sensing = j.at("active_sensing");
-    c.separate_actors = j.at("separate_actors");
-    c.decoupled = j.at("decoupled");
-    c.ensemble = j.at("ensemble").get<std::vector<int>>();
-    c.eps0 = j.at("eps0");
-    c.reward = j.at("reward");
-    c.bootstrap = j.at("bootstrap");
-    c.horizon = j.at("horizon");
-    c.return_k = j.at("return_k");
-    c.gamma = j.at("gamma");
-    c.batch_size = j.at("batch_size");
-    c.seq_len = j.at("seq_len");
-    c.model_lr = j.at("model_lr");
-    c.disc_lr = j.at("disc_lr");
-    c.actor_lr = j.at("actor_lr");
-    c.critic_lr = j.at("critic_lr");
-    c.weight_decay = j.at("weight_decay");
-    c.grad_clip = j.at("grad_clip");
-    c.gp_weight = j.at("gp_weight");
-    c.expl_noise = j.at("expl_noise");
-    c.min_reward = j.at("min_reward");
-    c.actor_units = j.at("actor_units");
-    c.actor_layers = j.at("actor_layers");
-    c.critic_units = j.at("critic_units");
-    c.critic_layers = j.at("critic_layers");
-    c.disc_units = j.at("disc_units");
-    c.disc_layers = j.at("disc_layers");
-    c.state_units = j.at("state_units");
-    c.prefill = j.at("prefill");
-    if (c.ensemble.size() != 2 || c.ensemble[1] < 1 || c.ensemble[1] > c.ensemble[0])
+  void validate() const {
+    if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
       throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
-    if (c.reward != "log" && c.reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
-    if (c.decoupled && !c.separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
-    if (c.return_k < 1 || c.horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
-    return c;
+    if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
+    if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
+    if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
   }
 };
+
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
+                                   horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
+                                   grad_clip, gp_weight, expl_noise, min_reward, actor_units, actor_layers, critic_units, critic_layers,
+                                   disc_units, disc_layers, state_units, prefill)
+
+SensorConfig parse_sensor_config(const json& j) {
+  SensorConfig c = j.get<SensorConfig>();
+  c.validate();
+  return c;
+}
 
 // Dreamer's tanh-Normal action head: mean 5 tanh(m/5), std softplus(s + 5-ish) + 1e-4.
 struct ActionHeadImpl : torch::nn::Module {
@@ -180,7 +143,7 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 class SensorAgent final : public Learner {
  public:
   explicit SensorAgent(const LearnerContext& ctx)
-      : cfg_(SensorConfig::parse(ctx.config)), env_(ctx.env), rng_(ctx.seed ^ 0x5E4507ull), total_env_steps_(ctx.total_env_steps) {
+      : cfg_(parse_sensor_config(ctx.config)), env_(ctx.env), rng_(ctx.seed ^ 0x5E4507ull), total_env_steps_(ctx.total_env_steps) {
     wm::WorldModelConfig wc = wm::parse_world_model(cfg_.world_model);
     wc.decoupled = cfg_.decoupled;
     wc.action_dims = 9;
@@ -570,7 +533,8 @@ MethodInfo make_method(const std::string& name, const std::string& summary, bool
   m.defaults = [=] {
     // V-MAIL's schedule: train every 1000 env steps; the presets set the number of updates.
     return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}},
-                {"agent", SensorConfig::defaults(active, separate, ens, eps0, decoupled, reward, bootstrap)}};
+                {"agent", SensorConfig{.active_sensing = active, .separate_actors = separate, .decoupled = decoupled, .ensemble = ens,
+                                       .eps0 = eps0, .reward = reward, .bootstrap = bootstrap}}};
   };
   m.make = [](const LearnerContext& ctx) { return std::make_unique<SensorAgent>(ctx); };
   return m;

@@ -7,26 +7,15 @@ namespace sb::agents::wm {
 
 namespace F = torch::nn::functional;
 
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(WorldModelConfig, encoder, depth, embed, deter, stoch, hidden, free_nats, kl_scale, channels_last)
+
 WorldModelConfig parse_world_model(const nlohmann::json& j) {
-  WorldModelConfig c;
-  c.encoder = j.at("encoder");
-  c.depth = j.at("depth");
-  c.embed = j.at("embed");
-  c.deter = j.at("deter");
-  c.stoch = j.at("stoch");
-  c.hidden = j.at("hidden");
-  c.free_nats = j.at("free_nats");
-  c.kl_scale = j.at("kl_scale");
-  c.channels_last = j.at("channels_last");
+  WorldModelConfig c = j.get<WorldModelConfig>();
   if (c.encoder != "paper" && c.encoder != "vmail") throw std::invalid_argument("config key 'agent.world_model.encoder' must be paper or vmail");
   return c;
 }
 
-nlohmann::json to_json(const WorldModelConfig& c) {
-  return {{"encoder", c.encoder}, {"depth", c.depth},         {"embed", c.embed},       {"deter", c.deter},
-          {"stoch", c.stoch},     {"hidden", c.hidden},       {"free_nats", c.free_nats}, {"kl_scale", c.kl_scale},
-          {"channels_last", c.channels_last}};
-}
+nlohmann::json to_json(const WorldModelConfig& c) { return c; }
 
 torch::Tensor preprocess(const torch::Tensor& images) {
   const auto sizes = images.sizes();
