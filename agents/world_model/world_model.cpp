@@ -19,8 +19,11 @@ nlohmann::json to_json(const WorldModelConfig& c) { return c; }
 
 torch::Tensor preprocess(const torch::Tensor& images) {
   const auto sizes = images.sizes();
-  const long n = images.numel() / (sizes[sizes.size() - 3] * sizes[sizes.size() - 2] * 3);
-  return images.reshape({n, sizes[sizes.size() - 3], sizes[sizes.size() - 2], 3}).permute({0, 3, 1, 2}).to(torch::kFloat).div(255.0).sub(0.5);
+  const long h = sizes[sizes.size() - 3], w = sizes[sizes.size() - 2];
+  // Convert in the stored NHWC order (one contiguous pass), then view as NCHW: the result is a
+  // channels-last tensor, which oneDNN convolves directly. Permuting first would make the
+  // conversion a strided copy (about 10x slower at batch sizes here).
+  return images.reshape({-1, h, w, 3}).to(torch::kFloat).mul_(1.0 / 255.0).sub_(0.5).permute({0, 3, 1, 2});
 }
 
 void glorot_init(torch::nn::Module& module) {
