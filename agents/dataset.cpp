@@ -155,6 +155,7 @@ DatasetWriter::DatasetWriter(const fs::path& file, const DatasetInfo& info, int 
     std::vector<hsize_t> chunk = f.dims;
     chunk[0] = 1;
     H5Pset_chunk(plist, static_cast<int>(chunk.size()), chunk.data());
+    H5Pset_obj_track_times(plist, 0);  // no timestamps: the same episodes give the same bytes
     if (f.compress) H5Pset_deflate(plist, 1);
     const hid_t file_type = f.mem_type == H5T_NATIVE_UINT8 ? H5T_STD_U8LE : H5T_IEEE_F32LE;
     const hid_t d = H5Dcreate2(im.fid, f.name, file_type, space, H5P_DEFAULT, plist, H5P_DEFAULT);

@@ -12,7 +12,9 @@
 
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/config.hpp"
+#include "agents/dataset.hpp"
 #include "benchmarks/csv.hpp"
+#include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
 
@@ -211,5 +213,34 @@ TEST(RunLoop, CorruptCheckpointIsAUsageError) {
   std::vector<std::string> resume = args;
   resume.push_back("--resume");
   EXPECT_EQ(run_binary(resume), 2);
+  fs::remove_all(dir);
+}
+
+TEST(Datasets, RecordingTwiceGivesIdenticalBytes) {
+  const fs::path dir = fresh_dir("record");
+  fs::create_directories(dir);
+  DemoRequest r;
+  r.env = "cheetah";
+  r.view = "d5a60e-20";
+  r.policy = "random";
+  r.episodes = 2;
+  r.time_limit = 20;
+  r.quiet = true;
+  record_dataset(r, dir / "a.h5");
+  record_dataset(r, dir / "b.h5");
+  auto bytes = [](const fs::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_EQ(bytes(dir / "a.h5"), bytes(dir / "b.h5"));
+  const auto ds = sb::agents::read_dataset(dir / "a.h5");
+  EXPECT_EQ(ds.info.view, "d5a60e-20");
+  EXPECT_EQ(ds.info.policy, "random");
+  ASSERT_EQ(ds.episodes.size(), 2u);
+  EXPECT_EQ(ds.steps(), 10);  // 20 control steps at action repeat 2
+  EXPECT_EQ(ds.episodes[0].camera[5], (sb::sim::Viewpoint{5, 60, -20}));
+  EXPECT_FALSE(ds.episodes[0].images[0] == ds.episodes[1].images[0]);  // different episode seeds
+  r.policy = "scripted";
+  EXPECT_THROW(record_dataset(r, dir / "c.h5"), UsageError);
   fs::remove_all(dir);
 }
