@@ -162,6 +162,12 @@ TEST(SensorAgent, GradientsGoOnlyWhereTheyBelong) {
     // The actor loss reaches the policy (and G_z, G_c in it) through the dynamics, but never the
     // encoder: imagination starts from detached posteriors.
     EXPECT_TRUE(reach["actor"]["policy"]);
+    if (std::string(method) != "vmail") {
+      // Both actors learn from the imagined return: the camera actions move the imagined
+      // latent state, and through it the discriminators' reward.
+      EXPECT_TRUE(reach["actor"]["motor_policy"]);
+      EXPECT_TRUE(reach["actor"]["sensor_policy"]);
+    }
     EXPECT_FALSE(reach["actor"]["encoder"]);
     EXPECT_FALSE(reach["actor"]["decoder"]);
     // The critic regresses detached targets from detached features.

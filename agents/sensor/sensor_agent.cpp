@@ -484,10 +484,21 @@ class SensorAgent final : public Learner {
         {"encoder", model_->encoder->parameters()}, {"decoder", model_->decoder->parameters()},
         {"rssm", [&] { std::vector<torch::Tensor> p; for (auto& r : model_->rssms) for (auto& t : r->parameters()) p.push_back(t); return p; }()},
         {"policy", policy_->parameters()}, {"critic", critic_->parameters()}, {"discriminator", disc_params(all)}};
+    auto params_of = [](std::initializer_list<torch::nn::Module*> mods) {
+      std::vector<torch::Tensor> p;
+      for (auto* m : mods)
+        for (auto& t : m->parameters()) p.push_back(t);
+      return p;
+    };
+    std::map<std::string, std::vector<torch::Tensor>> all_groups = groups;
+    if (cfg_.separate_actors) {
+      all_groups["motor_policy"] = params_of({policy_->g_z.ptr().get(), policy_->pi_z.ptr().get()});
+      if (cfg_.active_sensing) all_groups["sensor_policy"] = params_of({policy_->g_c.ptr().get(), policy_->pi_c.ptr().get()});
+    }
     std::map<std::string, std::map<std::string, bool>> reach;
     for (const auto& [name, loss] : std::vector<std::pair<std::string, torch::Tensor>>{
              {"world_model", wl.total}, {"discriminator", dl.total}, {"actor", al.actor}, {"critic", al.critic}})
-      for (const auto& [g, params] : groups) {
+      for (const auto& [g, params] : all_groups) {
         const auto grads = torch::autograd::grad({loss}, params, {}, /*retain_graph=*/true, false, /*allow_unused=*/true);
         bool any = false;
         for (const auto& gr : grads) any = any || (gr.defined() && gr.abs().sum().item<double>() > 0);
