@@ -124,7 +124,9 @@ void write_json_file(const fs::path& file, const json& j) {
   fs::rename(tmp, file);
 }
 
-fs::path preset_dir() { return fs::path(SB_SOURCE_DIR) / "benchmarks" / "presets"; }
+fs::path source_dir() { return SB_SOURCE_DIR; }
+
+fs::path preset_dir() { return source_dir() / "benchmarks" / "presets"; }
 
 std::vector<std::string> preset_names() {
   std::vector<std::string> names;

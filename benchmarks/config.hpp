@@ -23,6 +23,9 @@ void overlay(nlohmann::json& base, const nlohmann::json& over, const std::string
 nlohmann::json parse_set(const std::string& assignment);
 
 // A preset by name (benchmarks/presets/NAME.json) or by path to a .json file.
+// The source tree the binary was built from (presets, results/, data/ live there).
+std::filesystem::path source_dir();
+
 nlohmann::json load_preset(const std::string& name_or_path);
 std::filesystem::path preset_dir();
 std::vector<std::string> preset_names();

@@ -6,12 +6,9 @@
 #include "agents/dataset.hpp"
 #include "agents/runtime.hpp"
 #include "benchmarks/cli_error.hpp"
+#include "benchmarks/config.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
-
-#ifndef SB_SOURCE_DIR
-#define SB_SOURCE_DIR "."
-#endif
 
 namespace sb::bench {
 
@@ -19,10 +16,10 @@ namespace fs = std::filesystem;
 
 fs::path data_dir() {
   if (const char* d = std::getenv("SENSORBENCH_DATA"); d && *d) return d;
-  return fs::path(SB_SOURCE_DIR) / "data";
+  return source_dir() / "data";
 }
 
-fs::path experts_dir() { return fs::path(SB_SOURCE_DIR) / "results" / "experts"; }
+fs::path experts_dir() { return source_dir() / "results" / "experts"; }
 
 fs::path default_expert(const std::string& env) { return experts_dir() / (env + ".pt"); }
 

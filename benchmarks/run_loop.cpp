@@ -12,10 +12,6 @@
 #include "benchmarks/methods.hpp"
 #include "benchmarks/progress.hpp"
 
-#ifndef SB_SOURCE_DIR
-#define SB_SOURCE_DIR "."
-#endif
-
 namespace sb::bench {
 
 namespace fs = std::filesystem;
@@ -121,7 +117,7 @@ std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode) { return 
 std::uint64_t eval_episode_seed(std::uint64_t run_seed, int episode) { return mix(mix(run_seed ^ 0xE7A1E7A1ull) + static_cast<std::uint64_t>(episode)); }
 
 std::string git_commit() {
-  const std::string dir = SB_SOURCE_DIR;
+  const std::string dir = source_dir().string();
   const std::string head = run_command("git -C '" + dir + "' rev-parse --short HEAD 2>/dev/null");
   if (head.empty()) return "unknown";
   const std::string dirty = run_command("git -C '" + dir + "' status --porcelain -uno 2>/dev/null");

@@ -73,11 +73,9 @@ TEST(EnvRender, TorsoIsNearTheImageCentreAtTheExpertView) {
     const Observation obs = env.reset(2);
     ASSERT_EQ(obs.image.width, 64);
     ASSERT_EQ(obs.image.height, 64);
-    // The look-at point is the torso origin, which must project to the centre...
-    const Eigen::Vector2d px = project_to_pixel(camera_frame(kExpertView, env.lookat()), env.lookat(), 64, 64);
-    EXPECT_NEAR(px.x(), 31.5, 1e-9);
-    EXPECT_NEAR(px.y(), 31.5, 1e-9);
-    // ...and the rendered torso must actually be there.
+    // The camera looks at the torso origin; the rendered torso must cover the image centre.
+    const Eigen::Vector3d torso_origin = env.physics().spec().links[0].pivot + Eigen::Vector3d(env.physics().q()[0], 0, env.physics().q()[1]);
+    EXPECT_NEAR((env.lookat() - torso_origin).norm(), 0.0, 1e-12);
     int robot_near_centre = 0;
     for (int r = 29; r <= 34; ++r)
       for (int c = 29; c <= 34; ++c) robot_near_centre += is_robot_colour(obs.image, r, c);
