@@ -83,6 +83,10 @@ cv::Mat Plot::render(int width, int height) const {
     cv::addWeighted(overlay, 0.2, img, 0.8, 0, img);
   }
   int legend_y = area.y + 14;
+  int labelled = 0;
+  for (const auto& s : series) labelled += !s.label.empty();
+  if (labelled)  // keep the legend readable over the curves
+    cv::rectangle(img, {area.x + area.width - 156, area.y + 2}, {area.x + area.width - 2, area.y + 6 + 16 * labelled}, cv::Scalar(255, 255, 255), cv::FILLED);
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
     const cv::Scalar c = s.colour == cv::Scalar(0, 0, 0) ? palette(static_cast<int>(k)) : s.colour;
