@@ -11,8 +11,10 @@ EnsembleImpl::EnsembleImpl(int heads, int in, int hidden, int layers) : n_heads(
       const int out = l == layers ? 1 : hidden;
       torch::Tensor w = torch::empty({width, out});
       torch::nn::init::xavier_uniform_(w);
-      weights[h].push_back(register_parameter("w" + std::to_string(h) + "_" + std::to_string(l), w));
-      biases[h].push_back(register_parameter("b" + std::to_string(h) + "_" + std::to_string(l), torch::zeros({1, out})));
+      // Names built by append: "w" + std::string trips GCC 12's false -Wstringop-overflow.
+      const std::string suffix = std::to_string(h).append("_").append(std::to_string(l));
+      weights[h].push_back(register_parameter(std::string("w").append(suffix), w));
+      biases[h].push_back(register_parameter(std::string("b").append(suffix), torch::zeros({1, out})));
       width = out;
     }
   }
