@@ -20,6 +20,10 @@ torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act a
   return seq;
 }
 
+torch::Tensor image_tensor(const sim::Image& img) {
+  return torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {img.height, img.width, 3}, torch::kUInt8).clone();
+}
+
 void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double tau) {
   torch::NoGradGuard no_grad;
   const auto src = source.parameters();

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/image.hpp"
 #include "sim/rng.hpp"
 
 namespace sb::agents::nn {
@@ -17,6 +18,9 @@ enum class Act { kReLU, kELU, kTanh };
 
 // Linear layers with `act` between them (none after the last).
 torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act);
+
+// A rendered image as a uint8 tensor [H, W, 3] (a copy: the image may go away).
+torch::Tensor image_tensor(const sim::Image& image);
 
 // Polyak averaging: target <- (1 - tau) target + tau source.
 void soft_update(torch::nn::Module& target, const torch::nn::Module& source, double tau);

@@ -126,9 +126,7 @@ struct SeqEpisode {
   torch::Tensor images, actions;
 };
 
-torch::Tensor image_tensor(const sim::Image& img) {
-  return torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {img.height, img.width, 3}, torch::kUInt8).clone();
-}
+using nn::image_tensor;
 
 torch::Tensor action_tensor(const sim::Action& a) {
   torch::Tensor t = torch::empty({9});

@@ -58,8 +58,7 @@ class Bc final : public agents::Learner {
     std::vector<torch::Tensor> imgs, acts;
     for (const auto& ep : ds.episodes)
       for (std::size_t t = 0; t + 1 < ep.images.size(); ++t) {
-        const auto& im = ep.images[t];
-        imgs.push_back(torch::from_blob(const_cast<std::uint8_t*>(im.rgb.data()), {im.height, im.width, 3}, torch::kUInt8).clone());
+        imgs.push_back(agents::nn::image_tensor(ep.images[t]));
         torch::Tensor a = torch::empty({6});
         for (int k = 0; k < 6; ++k) a[k] = ep.actions[t + 1].motor[k];
         acts.push_back(a);
@@ -71,9 +70,7 @@ class Bc final : public agents::Learner {
   void begin_episode(const sim::Observation&, bool) override {}
   sim::Action act(const sim::Observation& obs, bool) override {
     torch::NoGradGuard no_grad;
-    const auto& im = obs.image;
-    const torch::Tensor x = torch::from_blob(const_cast<std::uint8_t*>(im.rgb.data()), {1, im.height, im.width, 3}, torch::kUInt8);
-    const torch::Tensor a = net_->forward(x);
+    const torch::Tensor a = net_->forward(agents::nn::image_tensor(obs.image).unsqueeze(0));
     sim::Action out;
     for (int k = 0; k < 6; ++k) out.motor[k] = a[0][k].item<double>();
     return out;
