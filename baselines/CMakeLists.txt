@@ -1,6 +1,8 @@
-# baselines: BC, V-MAIL(-AS) live in agents/sensor as configurations; DA-DAC-AS, TPIL and
-# DisentanGAIL each get a folder here.
-add_library(sb_baselines STATIC bc/bc.cpp)
+# baselines: BC, DA-DAC(-AS), TPIL and DisentanGAIL, one folder each (V-MAIL and V-MAIL-AS are
+# configurations of the SENSOR agent in agents/sensor). common/ holds what the adversarial
+# imitation baselines share. A new baseline is a new folder: the glob picks it up.
+file(GLOB SB_BASELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
+add_library(sb_baselines STATIC ${SB_BASELINE_SOURCES})
 target_include_directories(sb_baselines PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(sb_baselines PUBLIC sb_agents PRIVATE torch)
+target_link_libraries(sb_baselines PUBLIC sb_agents PRIVATE torch hdf5::hdf5)
 target_precompile_headers(sb_baselines PRIVATE <torch/torch.h>)

@@ -19,3 +19,12 @@ add_executable(agent_tests test_sensor.cpp)
 target_link_libraries(agent_tests PRIVATE sb_bench torch GTest::gtest_main PkgConfig::OSMESA)
 target_precompile_headers(agent_tests PRIVATE <torch/torch.h>)
 gtest_discover_tests(agent_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+
+# One test file per baseline under tests/baselines/.
+file(GLOB SB_BASELINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/baselines/*.cpp)
+if(SB_BASELINE_TESTS)
+  add_executable(baseline_tests ${SB_BASELINE_TESTS})
+  target_link_libraries(baseline_tests PRIVATE sb_bench torch GTest::gtest_main PkgConfig::OSMESA)
+  target_precompile_headers(baseline_tests PRIVATE <torch/torch.h>)
+  gtest_discover_tests(baseline_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endif()
