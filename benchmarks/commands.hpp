@@ -14,5 +14,8 @@ void add_demos_command(CLI::App& app);
 void add_methods_command(CLI::App& app);
 void add_plot_command(CLI::App& app);
 void add_bench_train_command(CLI::App& app);
+void add_matrix_command(CLI::App& app);
+void add_report_command(CLI::App& app);
+void add_slurm_command(CLI::App& app);
 
 }  // namespace sb::bench

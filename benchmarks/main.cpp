@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
   sb::bench::add_methods_command(app);
   sb::bench::add_plot_command(app);
   sb::bench::add_bench_train_command(app);
+  sb::bench::add_matrix_command(app);
+  sb::bench::add_report_command(app);
+  sb::bench::add_slurm_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

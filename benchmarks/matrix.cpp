@@ -1,0 +1,1 @@
+// Matrix cells (issue 6): being written.

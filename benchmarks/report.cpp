@@ -1,0 +1,1 @@
+// Reports (issue 6): being written.
