@@ -1,6 +1,6 @@
 # benchmarks: the harness library (CLI commands, run loop, reports) and the sensorbench binary.
 add_library(sb_bench STATIC
-  cli_common.cpp config.cpp csv.cpp datasets.cpp image_io.cpp methods.cpp plot.cpp progress.cpp run_loop.cpp trivial_learner.cpp
+  cli_common.cpp config.cpp csv.cpp datasets.cpp file_lock.cpp image_io.cpp methods.cpp plot.cpp progress.cpp run_loop.cpp trivial_learner.cpp
   cmd_bench_env.cpp cmd_bench_train.cpp cmd_demos.cpp cmd_eval.cpp cmd_plot.cpp cmd_render.cpp cmd_train.cpp cmd_views.cpp
   cmd_matrix.cpp matrix.cpp cmd_report.cpp report.cpp cmd_slurm.cpp)
 target_include_directories(sb_bench PUBLIC ${PROJECT_SOURCE_DIR})

@@ -7,6 +7,7 @@
 #include "agents/runtime.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/config.hpp"
+#include "benchmarks/file_lock.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
 
@@ -129,6 +130,9 @@ agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohm
   auto ensure = [&](DemoRequest r, const std::string& tag) {
     const fs::path file = data_dir() / (env + "-" + r.policy + "-" + r.view + "-" + std::to_string(r.episodes) + "ep-t" + std::to_string(r.time_limit) +
                                         "-s" + std::to_string(r.image_size) + "-" + tag + ".h5");
+    // Matrix cells and cluster tasks may need the same file at once: one builds, the others wait.
+    fs::create_directories(file.parent_path());
+    const FileLock lock(file.string() + ".lock", true);
     bool fresh = false;
     if (fs::exists(file)) {
       try {
