@@ -2,8 +2,9 @@
 //   1. world model: reconstruction + beta KL on sequences from B_E u B_pi;
 //   2. imagination: H steps of the current policies in the updated model from the (detached)
 //      posterior states of that batch;
-//   3. discriminators: select N2 of N1 heads, GAIL loss on imagined (s, a^z) vs expert
-//      posterior (s, a^z), plus V-MAIL's parameter-gradient penalty;
+//   3. discriminators: select N2 of N1 heads, GAIL loss on imagined (s, a) vs expert
+//      posterior (s, a) (a = concat(a^z, a^c), the expert's a^c = 0), plus V-MAIL's
+//      parameter-gradient penalty;
 //   4. critic and actors: eps-reward from all N1 heads, K-step returns of log r bootstrapped
 //      with V; the critic regresses them, the actors and G_z, G_c maximise them.
 // Gradients go only where they belong: each loss is differentiated with respect to its own
@@ -43,6 +44,10 @@ struct SensorConfig {
   int actor_units = 400, actor_layers = 4, critic_units = 400, critic_layers = 3;
   int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
   long prefill = 5000;          // env steps of uniform random actions before training
+  // Which action dimensions D sees next to the latent feature: "all" = concat(a^z, a^c) with
+  // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
+  // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
+  std::string disc_action = "all";
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -50,13 +55,14 @@ struct SensorConfig {
     if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
+    if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
   }
 };
 
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill)
+                                   disc_units, disc_layers, state_units, prefill, disc_action)
 
 SensorConfig parse_sensor_config(const json& j) {
   SensorConfig c = j.get<SensorConfig>();
@@ -150,7 +156,7 @@ class SensorAgent final : public Learner {
     policy_ = Policy(cfg_, model_->feat_dims(), model_->part_ranges());
     nn::Act elu = nn::Act::kELU;
     critic_ = register_critic(nn::mlp(model_->feat_dims(), std::vector<int>(cfg_.critic_layers, cfg_.critic_units), 1, elu));
-    disc_ = sensor::Ensemble(cfg_.ensemble[0], model_->feat_dims() + 6, cfg_.disc_units, cfg_.disc_layers);
+    disc_ = sensor::Ensemble(cfg_.ensemble[0], model_->feat_dims() + disc_action_dims(), cfg_.disc_units, cfg_.disc_layers);
     wm::glorot_init(*policy_);
     wm::glorot_init(*critic_);
     const double wd = cfg_.weight_decay >= 0 ? cfg_.weight_decay : (ctx.env.env == "cheetah" ? 0.001 : 0.0);
@@ -361,9 +367,11 @@ class SensorAgent final : public Learner {
   }
 
   // D inputs: (s_t, a^z_t) pairs.
-  static torch::Tensor policy_pairs(const Imagined& im) {
+  int disc_action_dims() const { return cfg_.disc_action == "all" ? 9 : 6; }
+
+  torch::Tensor policy_pairs(const Imagined& im) const {
     const long H = im.act.size(0);
-    return torch::cat({im.feat.narrow(0, 0, H), im.act.narrow(-1, 0, 6)}, -1).flatten(0, 1);
+    return torch::cat({im.feat.narrow(0, 0, H), im.act.narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
   }
 
   // Expert posterior (s_t, a^z taken after s_t), without gradients.
@@ -373,7 +381,7 @@ class SensorAgent final : public Learner {
     const long B = e_images.size(0), T = e_images.size(1);
     const torch::Tensor embed = model_->encoder->forward(wm::preprocess(e_images)).reshape({B, T, -1});
     const torch::Tensor feat_e = model_->observe(embed, e_actions).post_feat;
-    return torch::cat({feat_e.narrow(1, 0, T - 1), e_actions.narrow(1, 1, T - 1).narrow(-1, 0, 6)}, -1).flatten(0, 1);
+    return torch::cat({feat_e.narrow(1, 0, T - 1), e_actions.narrow(1, 1, T - 1).narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
   }
 
   struct DiscLoss {
