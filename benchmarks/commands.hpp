@@ -17,5 +17,8 @@ void add_bench_train_command(CLI::App& app);
 void add_matrix_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_slurm_command(CLI::App& app);
+void add_robustness_command(CLI::App& app);
+void add_ablation_command(CLI::App& app);
+void add_tune_command(CLI::App& app);
 
 }  // namespace sb::bench

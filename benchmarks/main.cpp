@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   sb::bench::add_matrix_command(app);
   sb::bench::add_report_command(app);
   sb::bench::add_slurm_command(app);
+  sb::bench::add_robustness_command(app);
+  sb::bench::add_ablation_command(app);
+  sb::bench::add_tune_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {

@@ -1,0 +1,12 @@
+// `sensorbench ablation`: being written (issue 6); registered early so the registry lines exist.
+#include "benchmarks/cli_error.hpp"
+#include "benchmarks/commands.hpp"
+
+namespace sb::bench {
+
+void add_ablation_command(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("ablation", "(not implemented yet)");
+  cmd->callback([] { throw UsageError("'ablation' is not implemented yet"); });
+}
+
+}  // namespace sb::bench
