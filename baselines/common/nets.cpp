@@ -1,0 +1,74 @@
+#include "baselines/common/nets.hpp"
+
+#include <stdexcept>
+
+namespace sb::baselines::common {
+
+namespace F = torch::nn::functional;
+
+torch::Tensor frames_to_input(const torch::Tensor& frames) {
+  if (frames.scalar_type() != torch::kUInt8) throw std::invalid_argument("frames_to_input expects uint8 frames");
+  torch::Tensor f = frames.dim() == 4 ? frames.unsqueeze(1) : frames;  // [B, k, H, W, 3]
+  if (f.dim() != 5 || f.size(4) != 3) throw std::invalid_argument("frames_to_input expects [B, k, H, W, 3] or [B, H, W, 3]");
+  const long B = f.size(0), k = f.size(1), h = f.size(2), w = f.size(3);
+  // Convert in the stored order (one contiguous pass), then move channels forward.
+  return f.to(torch::kFloat).mul_(1.0 / 255.0).sub_(0.5).permute({0, 1, 4, 2, 3}).reshape({B, 3 * k, h, w});
+}
+
+torch::Tensor random_shift(const torch::Tensor& x, int pad) {
+  if (x.dim() != 4) throw std::invalid_argument("random_shift expects [B, C, H, W]");
+  if (pad <= 0) return x;
+  const long B = x.size(0), h = x.size(2), w = x.size(3);
+  const torch::Tensor padded = F::pad(x, F::PadFuncOptions({pad, pad, pad, pad}).mode(torch::kReplicate));
+  const torch::Tensor offsets = torch::randint(0, 2 * pad + 1, {B, 2}, torch::kInt64);
+  const std::int64_t* o = offsets.data_ptr<std::int64_t>();
+  torch::Tensor out = torch::empty_like(x, torch::MemoryFormat::Contiguous);
+  for (long b = 0; b < B; ++b) out[b].copy_(padded[b].narrow(1, o[2 * b], h).narrow(2, o[2 * b + 1], w));
+  return out;
+}
+
+torch::Tensor input_gradient(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& x) {
+  const torch::Tensor xi = x.detach().requires_grad_(true);
+  const torch::Tensor out = f(xi);
+  if (out.dim() != 2 || out.size(0) != x.size(0) || out.size(1) != 1) throw std::invalid_argument("gradient penalty: f must map [B, ...] to [B, 1]");
+  // Rows are independent, so the gradient of the sum is each row's own input gradient.
+  return torch::autograd::grad({out.sum()}, {xi}, {}, /*retain_graph=*/true, /*create_graph=*/true)[0];
+}
+
+torch::Tensor gradient_penalty_at(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& x, double lambda) {
+  const torch::Tensor g = input_gradient(f, x).flatten(1);
+  return lambda * (g.norm(2, 1) - 1.0).pow(2).mean();
+}
+
+torch::Tensor gradient_penalty(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& a, const torch::Tensor& b,
+                               double lambda) {
+  if (a.sizes() != b.sizes()) throw std::invalid_argument("gradient penalty: the two batches differ in shape");
+  std::vector<long> shape(a.dim(), 1);
+  shape[0] = a.size(0);
+  const torch::Tensor u = torch::rand(shape);
+  return gradient_penalty_at(f, (u * a.detach() + (1.0 - u) * b.detach()), lambda);
+}
+
+PixelEncoderImpl::PixelEncoderImpl(int in_channels, int image_size, int channels, int layers) {
+  if (layers < 1 || channels < 1) throw std::invalid_argument("pixel encoder needs at least one layer and one channel");
+  torch::nn::Sequential seq;
+  int in = in_channels, size = image_size;
+  for (int l = 0; l < layers; ++l) {
+    const int stride = l == 0 ? 2 : 1;
+    seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, channels, 3).stride(stride)));
+    seq->push_back(torch::nn::ReLU());
+    in = channels;
+    size = (size - 3) / stride + 1;
+  }
+  if (size < 1) throw std::invalid_argument("pixel encoder: too many layers for the image size");
+  convs = register_module("convs", seq);
+  out_dims = channels * size * size;
+}
+
+torch::Tensor PixelEncoderImpl::forward(const torch::Tensor& x) { return convs->forward(x).flatten(1); }
+
+torch::nn::Sequential feature_trunk(int in, int out) {
+  return torch::nn::Sequential(torch::nn::Linear(in, out), torch::nn::LayerNorm(torch::nn::LayerNormOptions({out})), torch::nn::Tanh());
+}
+
+}  // namespace sb::baselines::common

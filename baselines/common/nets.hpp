@@ -1,0 +1,46 @@
+// Network pieces the off-policy imitation baselines share: DrQ's pixel encoder and random
+// shift, the frame-stack input conversion, and the WGAN-GP input-gradient penalty their
+// discriminators use. Torch types: include from .cpp files only.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <functional>
+
+namespace sb::baselines::common {
+
+// Frame stacks uint8 [B, k, H, W, 3] -> float [B, 3k, H, W] in [-0.5, 0.5] (channels of the
+// oldest frame first). Also takes single frames [B, H, W, 3] (k = 1).
+torch::Tensor frames_to_input(const torch::Tensor& frames_uint8);
+
+// DrQ random shift: replicate-pad each image by `pad` pixels, then crop back to H x W at an
+// offset drawn uniformly in [0, 2 pad] per image (LibTorch's global generator). Integer
+// shifts, so every output pixel is a pixel of the input. x: [B, C, H, W] float.
+torch::Tensor random_shift(const torch::Tensor& x, int pad);
+
+// Input gradient of a discriminator: d f(x) / d x for f: [B, ...] -> [B, 1] (one logit per row,
+// each depending only on its own row), with create_graph so that a penalty on it trains f.
+torch::Tensor input_gradient(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& x);
+
+// lambda * mean_b (||d f / d x_b||_2 - 1)^2 at the given points x.
+torch::Tensor gradient_penalty_at(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& x, double lambda = 10.0);
+
+// WGAN-GP (Gulrajani et al. 2017; DAC uses it with lambda 10): the penalty at random
+// interpolates u * a + (1 - u) * b, u ~ U(0, 1) per row. a, b: same shape [B, ...], detached.
+torch::Tensor gradient_penalty(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& a, const torch::Tensor& b,
+                               double lambda = 10.0);
+
+// DrQ / DrQ-v2 conv encoder: `layers` 3x3 convs of `channels` each, strides 2, 1, 1, ..., ReLU,
+// flattened. 64x64 input, 4 layers of 32: 32 x 25 x 25 = 20000 features.
+struct PixelEncoderImpl : torch::nn::Module {
+  PixelEncoderImpl(int in_channels, int image_size, int channels = 32, int layers = 4);
+  torch::Tensor forward(const torch::Tensor& x);  // float [B, C, H, W] -> [B, out_dims]
+  torch::nn::Sequential convs{nullptr};
+  int out_dims = 0;
+};
+TORCH_MODULE(PixelEncoder);
+
+// Linear -> LayerNorm -> tanh (DrQ-v2's trunk on top of the conv features).
+torch::nn::Sequential feature_trunk(int in, int out);
+
+}  // namespace sb::baselines::common
