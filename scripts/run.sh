@@ -7,11 +7,7 @@ cd "$root"
 scripts/setup.sh >&2
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 if (($# == 0)); then
-  # Default main job: the paper's seven views of both robots.
-  mkdir -p results/figures
-  build/sensorbench views --env walker --out results/figures/views-walker.png
-  build/sensorbench views --env cheetah --out results/figures/views-cheetah.png
-  echo "wrote results/figures/views-walker.png and results/figures/views-cheetah.png"
-  exit 0
+  # Default main job: the smoke matrix (every method, both envs, tiny horizons) and its report.
+  exec scripts/smoke-matrix.sh runs results/smoke
 fi
 exec build/sensorbench "$@"

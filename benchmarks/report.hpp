@@ -1,0 +1,51 @@
+// Comparison reports regenerated from run directories only: final.csv, curves.csv,
+// consistency.csv (beside the paper's Table 1), the ablation and robustness tables, and figures.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace sb::bench {
+
+// One finished run directory <root>/<env>/<method>/<view>/seed<k>, its eval.csv read in.
+struct RunRecord {
+  std::string env, method, view;
+  int seed = 0;
+  std::filesystem::path dir;
+  bool privileged = false;  // the learner saw true states (DisentanGAIL's default)
+  struct Eval {
+    long env_step;
+    double return_mean, return_std;
+    int episodes;
+    double view_error_start, view_error_final, camera_d, camera_a, camera_e;
+  };
+  std::vector<Eval> evals;
+};
+
+// Every finished run under `root` (= runs/<name>); unfinished or broken ones are counted in
+// `skipped` and left out. Sorted by (env, method order, view, seed).
+std::vector<RunRecord> find_finished_runs(const std::filesystem::path& root, int* skipped);
+
+// Mean and pooled standard deviation over all episodes of several evaluations
+// (each given as its mean, std and episode count).
+struct Pooled {
+  double mean = 0, std = 0;
+  int episodes = 0;
+};
+Pooled pool(const std::vector<RunRecord::Eval>& evals);
+
+// The expert's return for normalisation (results/experts/<env>-eval10.json), NaN if missing.
+double expert_return(const std::string& env);
+
+struct ReportRequest {
+  std::filesystem::path runs = "runs";
+  std::string name;
+  std::filesystem::path out;  // default results/<name>
+  bool figures = true;
+};
+
+// Writes the CSVs and figures; returns the number of finished runs it used.
+int write_report(const ReportRequest& request);
+
+}  // namespace sb::bench
