@@ -17,18 +17,15 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "tests/test_util.hpp"
 
 using namespace sb::bench;
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using sb::test::fresh_dir;
+using sb::test::run_binary;
 
 namespace {
-
-fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("sb-test-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  return dir;
-}
 
 std::string error_of(const std::function<void()>& f) {
   try {
@@ -44,25 +41,6 @@ std::vector<std::vector<std::string>> eval_rows(const fs::path& run) {
   auto rows = read_csv(run / "eval.csv");
   for (auto& r : rows) r.erase(r.begin() + 1);
   return rows;
-}
-
-int run_binary(const std::vector<std::string>& args, pid_t* child = nullptr, bool wait = true) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    std::string bin = SB_BINARY;
-    argv.push_back(bin.data());
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    ::_exit(127);
-  }
-  if (child) *child = pid;
-  if (!wait) return 0;
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace

@@ -1,0 +1,143 @@
+// The benchmark matrix and its report, with the network-free `trivial` method on the smoke
+// preset: expansion, skipping finished cells, the per-cell claim, failures, and reports that
+// regenerate byte-identically and leave out running cells.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "benchmarks/cli_error.hpp"
+#include "benchmarks/csv.hpp"
+#include "benchmarks/file_lock.hpp"
+#include "benchmarks/matrix.hpp"
+#include "benchmarks/report.hpp"
+#include "tests/test_util.hpp"
+
+using namespace sb::bench;
+using sb::test::fresh_dir;
+using sb::test::run_binary;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+MatrixSpec trivial_spec(const fs::path& runs) {
+  MatrixSpec s;
+  s.preset = "smoke";
+  s.name = "t";
+  s.runs = runs;
+  s.envs = {"walker", "cheetah"};
+  s.methods = {"trivial"};
+  s.views = {"d5a60e-20", "expert"};
+  s.seeds = 2;
+  return complete_spec(s);
+}
+
+std::vector<std::string> matrix_cmd(const MatrixSpec& s, std::vector<std::string> extra) {
+  std::vector<std::string> a = {"matrix"};
+  for (const auto& x : matrix_args(s)) a.push_back(x);
+  for (const auto& x : extra) a.push_back(x);
+  return a;
+}
+
+}  // namespace
+
+TEST(Matrix, ViewSetsAndCellOrder) {
+  EXPECT_EQ(expand_view_set("hard"), (std::vector<std::string>{"d5a60e-20", "d1a120e-30", "d6a50e-60", "d2a120e-60"}));
+  EXPECT_EQ(expand_view_set("consistency"), (std::vector<std::string>{"d3a90e-45", "d3a80e-30", "d4a80e-30", "d5a60e-20"}));
+  EXPECT_EQ(expand_view_set("paper").size(), 7u);
+  EXPECT_THROW(expand_view_set("d11a60e-20"), UsageError);
+  EXPECT_THROW(expand_view_set("hardest"), UsageError);
+
+  const MatrixSpec s = trivial_spec("/tmp/unused");
+  const auto cells = expand_cells(s);
+  ASSERT_EQ(cells.size(), 8u);  // 2 envs x 1 method x 2 views x 2 seeds
+  EXPECT_EQ(cells[0].dir, fs::path("/tmp/unused/t/walker/trivial/d5a60e-20/seed0"));
+  EXPECT_EQ(cells[3].view, "d3a90e-45");
+  EXPECT_EQ(cells[3].seed, 1);
+  EXPECT_EQ(cells[4].env, "cheetah");
+
+  MatrixSpec bad = s;
+  bad.methods = {"nope"};
+  EXPECT_THROW(complete_spec(bad), UsageError);
+  // The smoke preset's defaults: the paper's seven methods, both envs, one view, one seed.
+  MatrixSpec smoke;
+  smoke.preset = "smoke";
+  smoke.methods = {"trivial"};
+  const MatrixSpec done = complete_spec(smoke);
+  EXPECT_EQ(done.name, "smoke");
+  EXPECT_EQ(done.views, (std::vector<std::string>{"d5a60e-20"}));
+  EXPECT_EQ(done.seeds, 1);
+  EXPECT_EQ(done.envs.size(), 2u);
+}
+
+TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
+  const fs::path runs = fresh_dir("matrix");
+  const MatrixSpec s = trivial_spec(runs);
+  ASSERT_EQ(run_binary(matrix_cmd(s, {"--jobs", "2"})), 0);
+  for (const auto& c : expand_cells(s)) EXPECT_EQ(cell_state(s, c), CellState::kDone) << c.dir;
+  const auto mtime = fs::last_write_time(expand_cells(s)[0].dir / "eval.csv");
+  ASSERT_EQ(run_binary(matrix_cmd(s, {"--jobs", "2"})), 0);  // nothing left to run
+  EXPECT_EQ(fs::last_write_time(expand_cells(s)[0].dir / "eval.csv"), mtime);
+  EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "3"})), 0);  // a done cell returns at once
+  EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "8"})), 2);  // out of range
+
+  ReportRequest r{runs, "t", runs / "report1", false};
+  EXPECT_EQ(write_report(r), 8);
+  ReportRequest r2{runs, "t", runs / "report2", false};
+  write_report(r2);
+  for (const char* f : {"final.csv", "curves.csv", "consistency.csv"}) EXPECT_EQ(slurp(runs / "report1" / f), slurp(runs / "report2" / f)) << f;
+  const auto final_rows = read_csv(runs / "report1" / "final.csv");
+  ASSERT_EQ(final_rows.size(), 5u);  // header + 2 envs x 2 views, seeds pooled
+  const std::vector<std::string> lead = {"env", "method", "view", "seeds", "env_steps", "return_mean", "return_std", "normalized_mean",
+                                         "view_error_start", "view_error_final"};
+  EXPECT_EQ(std::vector<std::string>(final_rows[0].begin(), final_rows[0].begin() + 10), lead);
+  EXPECT_EQ(final_rows[1][0], "walker");
+  EXPECT_EQ(final_rows[1][3], "2");
+  EXPECT_EQ(final_rows[1][4], "400");
+  fs::remove_all(runs);
+}
+
+TEST(Matrix, ClaimedCellIsRefusedAndRunningCellsStayOutOfTheReport) {
+  const fs::path runs = fresh_dir("claim");
+  MatrixSpec s = trivial_spec(runs);
+  s.seeds = 1;
+  s.views = {"d5a60e-20"};
+  s = complete_spec(s);
+  const auto cells = expand_cells(s);
+  ASSERT_EQ(run_binary(matrix_cmd(s, {"--cell", "0"})), 0);
+  fs::create_directories(cells[1].dir.parent_path());
+  {
+    const FileLock held(cells[1].dir.string() + ".claim", false);  // another "process" runs cell 1
+    ASSERT_TRUE(held.held());
+    EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "1"})), 3);
+    fs::create_directories(cells[1].dir);
+    EXPECT_EQ(cell_state(s, cells[1]), CellState::kRunning);
+  }
+  EXPECT_EQ(cell_state(s, cells[1]), CellState::kTodo);
+  ReportRequest r{runs, "t", runs / "report", false};
+  EXPECT_EQ(write_report(r), 1);  // only the finished cell
+  fs::remove_all(runs);
+}
+
+TEST(Matrix, FailedCellIsReportedAndDoesNotStopTheOthers) {
+  const fs::path runs = fresh_dir("fail");
+  MatrixSpec s = trivial_spec(runs);
+  s.seeds = 1;
+  s.views = {"d5a60e-20"};
+  s = complete_spec(s);
+  const auto cells = expand_cells(s);
+  // A corrupt checkpoint makes cell 0 fail on resume; cell 1 must still run.
+  fs::create_directories(cells[0].dir / "checkpoints" / "step200");
+  std::ofstream(cells[0].dir / "config.json") << "{ not json";
+  EXPECT_EQ(run_binary(matrix_cmd(s, {"--jobs", "1"})), 1);
+  EXPECT_EQ(cell_state(s, cells[0]), CellState::kFailed);
+  EXPECT_EQ(cell_state(s, cells[1]), CellState::kDone);
+  fs::remove_all(runs);
+}
