@@ -3,6 +3,7 @@
 #include "agents/sac/sac_state.hpp"
 #include "agents/sensor/sensor_agent.hpp"
 #include "baselines/bc/bc.hpp"
+#include "baselines/tpil/tpil.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/trivial_learner.hpp"
 
@@ -16,6 +17,7 @@ const std::vector<agents::MethodInfo>& methods() {
       agents::vmail_as_method(),
       agents::sensor_decoupled_method(),
       baselines::bc_method(),
+      baselines::tpil_method(),
       agents::sac_state_method(),
       trivial_method(),
   };

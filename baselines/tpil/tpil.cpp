@@ -1,0 +1,245 @@
+// TPIL (Stadie, Abbeel, Sutskever 2017, "Third-Person Imitation Learning"; algorithms.md 7).
+//
+// A discriminator over frame pairs (o_t, o_t+3) learns expert-vs-novice with a domain head
+// behind a gradient-reversal layer, so that its features cannot tell the expert's view from
+// the agent's; the policy is rewarded with P(expert | o_t, o_t+3). Three data sources, as in
+// the reference (its cyberpunk_trainer):
+//   expert success: the expert demos (expert view)             class expert, domain expert
+//   novice:         the agent's own recent episodes (its view)  class novice, domain agent
+//   expert failure: random-policy episodes from the expert view class novice, domain expert
+// Without the failure set the domain label would equal the class label and domain confusion
+// would erase exactly what the class head needs.
+//
+// Learner choice (stated here and in the README): the reference trains with TRPO on state; the
+// benchmark's agent sees only 64x64 images from its own fixed camera, so the policy learner
+// here is the shared off-policy SAC from pixels (baselines/common/sac_core: frame stack, DrQ
+// random shift, twin critics, n-step TD). Off-policy means the reward may not be stored: it is
+// recomputed from the current discriminator every time a batch is sampled, and the "on-policy
+// novice" set is the newest `novice_window` observations of the agent's replay.
+// One discriminator step (batch split equally over the three sources) every `disc_every` SAC
+// updates; the reference's 2 epochs per TRPO iteration has no off-policy counterpart.
+#include "baselines/tpil/tpil.hpp"
+
+#include "agents/dataset.hpp"
+#include "agents/nn.hpp"
+#include "baselines/common/sac_core.hpp"
+#include "baselines/tpil/tpil_discriminator.hpp"
+
+namespace sb::baselines {
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using namespace tpil;
+
+struct TpilConfig {
+  DiscriminatorConfig disc;
+  double disc_lr = 1e-3;
+  int disc_batch_size = 32;    // pairs per discriminator step, split over the three sources
+  int disc_every = 1;          // SAC updates per discriminator step
+  int offset = 3;              // the pair's second frame: o_t+offset
+  long novice_window = 5000;   // the agent's newest observations that count as "on-policy"
+
+  static TpilConfig from_json(const json& j) {
+    TpilConfig c;
+    const json& d = j.at("discriminator");
+    c.disc.filters = d.at("filters");
+    c.disc.features = d.at("features");
+    c.disc.hidden = d.at("hidden").get<std::vector<int>>();
+    c.disc.reversal = d.at("reversal");
+    c.disc.domain_weight = d.at("domain_weight");
+    c.disc_lr = d.at("lr");
+    c.disc_batch_size = d.at("batch_size");
+    c.disc_every = j.at("disc_every");
+    c.offset = j.at("offset");
+    c.novice_window = j.at("novice_window");
+    if (c.disc_batch_size < 3) throw std::invalid_argument("tpil: discriminator.batch_size must be at least 3 (one pair per source)");
+    if (c.disc_every < 1 || c.offset < 1 || c.novice_window < 1) throw std::invalid_argument("tpil: disc_every, offset and novice_window must be positive");
+    return c;
+  }
+  json to_json() const {
+    return {{"discriminator",
+             {{"filters", disc.filters},
+              {"features", disc.features},
+              {"hidden", disc.hidden},
+              {"reversal", disc.reversal},
+              {"domain_weight", disc.domain_weight},
+              {"lr", disc_lr},
+              {"batch_size", disc_batch_size}}},
+            {"disc_every", disc_every},
+            {"offset", offset},
+            {"novice_window", novice_window}};
+  }
+};
+
+// A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions).
+std::unique_ptr<common::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env) {
+  const agents::Dataset ds = agents::read_dataset(file);
+  long observations = 0;
+  for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
+  auto replay = std::make_unique<common::Replay>(
+      common::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = 1});
+  try {
+    replay->add_dataset(ds);
+  } catch (const std::invalid_argument& e) {
+    throw agents::DatasetError("'" + file.string() + "' does not fit this env: " + e.what());
+  }
+  return replay;
+}
+
+class Tpil final : public agents::Learner {
+ public:
+  explicit Tpil(const agents::LearnerContext& ctx)
+      : cfg_(TpilConfig::from_json(ctx.config)),
+        core_(common::SacConfig::from_json(ctx.config.at("sac")),
+              {.action_dims = ctx.env.motor_dims, .proprio_dims = ctx.env.proprio_size, .image_size = ctx.env.image_size, .max_stack = 1}, ctx.seed),
+        disc_(cfg_.disc, ctx.env.image_size),
+        disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
+    // Evaluation alone needs no data; train() refuses to run without it.
+    if (!ctx.data.expert_demos.empty()) expert_ = load_frames(ctx.data.expert_demos, ctx.env);
+    if (!ctx.data.prior_expert_view.empty()) failure_ = load_frames(ctx.data.prior_expert_view, ctx.env);
+  }
+
+  void begin_episode(const sim::Observation& first, bool eval) override {
+    core_.begin_episode(first, eval);
+    recording_start_ = !eval;
+  }
+  sim::Action act(const sim::Observation& obs, bool deterministic) override { return core_.act(obs, deterministic); }
+  void observe(const sim::Observation& obs, const sim::Action& action, const sim::Step& step) override {
+    core_.observe(obs, action, step);
+    // The core's replay gains the episode's first observation with its first transition.
+    recorded_ += recording_start_ ? 2 : 1;
+    recording_start_ = false;
+  }
+
+  agents::Scalars train(int updates, const agents::TrainProgress&) override {
+    if (!expert_ || !failure_) throw agents::DatasetError("tpil needs expert demonstrations and expert-view random-policy data");
+    if (!core_.ready()) return {};
+    check_recorded();
+    agents::Scalars sum;
+    agents::Scalars d_sum;
+    int d_steps = 0;
+    for (int u = 0; u < updates; ++u) {
+      if (sac_updates_ % cfg_.disc_every == 0) {
+        add(d_sum, train_discriminator());
+        ++d_steps;
+      }
+      ++sac_updates_;
+      const common::ReplayBatch batch = core_.sample();
+      add(sum, core_.update(batch, [&](const common::ReplayBatch& b) { return transition_rewards(disc_, core_.replay(), b, cfg_.offset); }));
+    }
+    for (auto& [k, v] : sum) v /= updates;
+    // Every call reports the same keys (train.csv's header comes from the first row): a call
+    // without a discriminator step repeats the last one's numbers (D has not changed since).
+    if (d_steps > 0) {
+      for (auto& [k, v] : d_sum) v /= d_steps;
+      last_d_ = d_sum;
+    }
+    sum.insert(last_d_.begin(), last_d_.end());
+    return sum;
+  }
+
+  void save(const fs::path& dir) const override {
+    core_.save(dir);
+    agents::nn::save_atomic(disc_, dir / "tpil_disc.pt");
+    agents::nn::save_atomic(disc_opt_, dir / "tpil_disc_opt.pt");
+    agents::nn::save_tensors(dir / "tpil_state.pt",
+                             {{"counters", torch::tensor({recorded_, sac_updates_, recording_start_ ? 1L : 0L}, torch::kInt64)}});
+  }
+  void load(const fs::path& dir) override {
+    core_.load(dir);  // also restores the shared RNG and LibTorch's
+    torch::load(disc_, (dir / "tpil_disc.pt").string());
+    torch::load(disc_opt_, (dir / "tpil_disc_opt.pt").string());
+    const torch::Tensor c = agents::nn::load_tensors(dir / "tpil_state.pt", {"counters"})["counters"];
+    recorded_ = c[0].item<long>();
+    sac_updates_ = c[1].item<long>();
+    recording_start_ = c[2].item<long>() != 0;
+  }
+  void export_policy(const fs::path& file) const override { core_.export_policy(file); }
+  void import_policy(const fs::path& file) override { core_.import_policy(file); }
+
+ private:
+  static void add(agents::Scalars& sum, const agents::Scalars& s) {
+    for (const auto& [k, v] : s) sum[k] += v;
+  }
+
+  // `recorded_` mirrors the replay's logical end (the core does not expose it); while the ring
+  // has not wrapped the two must agree.
+  void check_recorded() const {
+    const common::Replay& r = core_.replay();
+    if (r.size() < r.spec().capacity && r.size() != recorded_)
+      throw std::logic_error("tpil: lost track of the replay's newest observation");
+  }
+
+  // Positions of the agent's newest observations with t >= 1 (reset frames are never scored).
+  torch::Tensor recent_positions(int count) {
+    const common::Replay& r = core_.replay();
+    const long window = std::min({cfg_.novice_window, r.size(), recorded_});
+    torch::Tensor pos = torch::empty({count}, torch::kInt64);
+    for (int b = 0; b < count; ++b) pos[b] = recorded_ - 1 - static_cast<long>(core_.rng().uniform() * window);
+    // A reset frame moves to its successor, which every stored episode has.
+    return pos + r.steps_in_episode(pos).eq(0).to(torch::kInt64);
+  }
+
+  agents::Scalars train_discriminator() {
+    const int n = cfg_.disc_batch_size;
+    const int n_expert = (n + 2) / 3, n_novice = (n + 1) / 3, n_failure = n / 3;
+    const auto [e_t, e_k] = frame_pairs(*expert_, expert_->sample_positions(n_expert, core_.rng(), 1), cfg_.offset);
+    const auto [p_t, p_k] = frame_pairs(core_.replay(), recent_positions(n_novice), cfg_.offset);
+    const auto [f_t, f_k] = frame_pairs(*failure_, failure_->sample_positions(n_failure, core_.rng(), 1), cfg_.offset);
+    auto labels = [](std::initializer_list<std::pair<int, long>> parts) {
+      std::vector<torch::Tensor> out;
+      for (auto [count, label] : parts) out.push_back(torch::full({count}, label, torch::kInt64));
+      return torch::cat(out);
+    };
+    const PairBatch batch{torch::cat({e_t, p_t, f_t}), torch::cat({e_k, p_k, f_k}),
+                          labels({{n_expert, kExpert}, {n_novice, kNovice}, {n_failure, kNovice}}),
+                          labels({{n_expert, kExpert}, {n_novice, kAgentDomain}, {n_failure, kExpert}})};
+    const DiscriminatorLoss loss = discriminator_loss(disc_, batch);
+    disc_opt_.zero_grad();
+    loss.total.backward();
+    disc_opt_.step();
+    // What D says about each source (from the batch it just trained on, before the step).
+    const torch::Tensor p = torch::softmax(loss.class_logits, 1).select(1, kExpert);
+    return {{"d_loss", loss.total.item<double>()},
+            {"d_class_ce", loss.class_ce.item<double>()},
+            {"d_domain_ce", loss.domain_ce.item<double>()},
+            {"d_class_acc", loss.class_accuracy},
+            {"d_domain_acc", loss.domain_accuracy},
+            {"d_p_expert", p.narrow(0, 0, n_expert).mean().item<double>()},
+            {"d_p_novice", p.narrow(0, n_expert, n_novice).mean().item<double>()},
+            {"d_p_failure", p.narrow(0, n_expert + n_novice, n_failure).mean().item<double>()}};
+  }
+
+  TpilConfig cfg_;
+  common::SacCore core_;
+  FramePairDiscriminator disc_;
+  torch::optim::Adam disc_opt_;
+  std::unique_ptr<common::Replay> expert_, failure_;  // expert success, expert-view random policy
+  long recorded_ = 0;           // observations the core's replay has received
+  bool recording_start_ = false;
+  long sac_updates_ = 0;        // schedules disc_every
+  agents::Scalars last_d_;      // the latest discriminator step's numbers
+};
+
+}  // namespace
+
+agents::MethodInfo tpil_method() {
+  agents::MethodInfo m;
+  m.name = "tpil";
+  m.summary = "TPIL: frame-pair domain-confusion discriminator (gradient reversal), reward P(expert); SAC from pixels, fixed camera";
+  m.needs = {.images = true, .active_camera = false};
+  m.needs_expert_demos = true;
+  m.needs_prior_data = true;
+  m.defaults = [] {
+    json agent = TpilConfig{}.to_json();
+    agent["sac"] = common::SacConfig{}.to_json();
+    // DrQ-v2's schedule: one update every 2 agent steps (4 env steps at action repeat 2).
+    return json{{"run", {{"train_every", 4}, {"updates_per_train", 1}}}, {"agent", agent}};
+  };
+  m.make = [](const agents::LearnerContext& ctx) { return std::make_unique<Tpil>(ctx); };
+  return m;
+}
+
+}  // namespace sb::baselines
