@@ -3,6 +3,7 @@
 #include "agents/sac/sac_state.hpp"
 #include "agents/sensor/sensor_agent.hpp"
 #include "baselines/bc/bc.hpp"
+#include "baselines/disentangail/disentangail.hpp"
 #include "baselines/tpil/tpil.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/trivial_learner.hpp"
@@ -18,6 +19,7 @@ const std::vector<agents::MethodInfo>& methods() {
       agents::sensor_decoupled_method(),
       baselines::bc_method(),
       baselines::tpil_method(),
+      baselines::disentangail_method(),
       agents::sac_state_method(),
       trivial_method(),
   };
