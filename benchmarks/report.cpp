@@ -9,13 +9,16 @@
 #include <set>
 #include <sstream>
 
+#include "agents/dataset.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/config.hpp"
 #include "benchmarks/csv.hpp"
 #include "benchmarks/image_io.hpp"
 #include "benchmarks/matrix.hpp"
+#include "benchmarks/methods.hpp"
 #include "benchmarks/plot.hpp"
 #include "benchmarks/report_extra.hpp"
+#include "benchmarks/run_loop.hpp"
 #include "sim/viewpoint.hpp"
 
 namespace sb::bench {
@@ -298,6 +301,58 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
   }
 }
 
+// Observation strips, expert vs trained agents: the expert demonstration's first episode and
+// one deterministic episode of each method's seed-0 policy (its first eval seed), frames at
+// the same agent steps, one row each.
+void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
+  constexpr int kFrames = 8;
+  std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> by_env_view;
+  for (const auto& r : runs)
+    if (r.seed == 0) by_env_view[{r.env, r.view}].push_back(&r);
+  for (const auto& [key, group] : by_env_view) {
+    std::vector<cv::Mat> tiles;
+    auto add_row = [&](const std::string& who, const std::vector<sim::Image>& frames) {
+      if (frames.empty()) return;
+      for (int k = 0; k < kFrames; ++k) {
+        const std::size_t t = (frames.size() - 1) * k / (kFrames - 1);
+        tiles.push_back(labelled(to_bgr(frames[t], 2), who + " t=" + std::to_string(t)));
+      }
+    };
+    const json first = read_json_file(group[0]->dir / "config.json");
+    const fs::path demos = first.value("data", json::object()).value("expert_demos", "");
+    if (!demos.empty() && fs::exists(demos)) add_row("expert", agents::read_dataset(demos).episodes.at(0).images);
+    for (const RunRecord* r : group) {
+      const json stored = read_json_file(r->dir / "config.json");
+      const json config = stored.at("resolved");
+      const json data = stored.value("data", json::object());
+      agents::DataPaths paths{data.value("expert_demos", ""), data.value("prior_expert_view", ""), data.value("prior_agent_view", "")};
+      if (!fs::exists(r->dir / "policy.pt")) continue;
+      std::unique_ptr<agents::Learner> learner;
+      try {
+        learner = make_learner(config, paths);
+        learner->import_policy(r->dir / "policy.pt");
+      } catch (const std::exception& e) {  // e.g. a run of an older code version
+        const std::string why = e.what();
+        std::fprintf(stderr, "report: no strip row for %s: %s\n", r->dir.c_str(), why.substr(0, why.find('\n')).c_str());
+        continue;
+      }
+      const agents::MethodInfo& method = find_method(r->method);
+      sim::Env env(make_env_config(config, method.needs));
+      sim::Observation obs = env.reset(eval_episode_seed(config.at("seed").get<std::uint64_t>(), 0));
+      learner->begin_episode(obs, true);
+      std::vector<sim::Image> frames{obs.image};
+      for (;;) {
+        const sim::Step st = env.step(learner->act(obs, true));
+        obs = st.obs;
+        frames.push_back(obs.image);
+        if (st.terminated || st.truncated) break;
+      }
+      add_row(r->method, frames);
+    }
+    if (!tiles.empty()) write_image(out / ("strip-" + key.first + "-" + key.second + ".png"), grid(tiles, kFrames));
+  }
+}
+
 }  // namespace
 
 Pooled pool(const std::vector<RunRecord::Eval>& evals) {
@@ -372,7 +427,10 @@ int write_report(const ReportRequest& req) {
   write_consistency_csv(runs, out);
   write_ablation_report(root, out);
   write_robustness_report(root, out);
-  if (req.figures) write_figures(runs, out);
+  if (req.figures) {
+    write_figures(runs, out);
+    write_strips(runs, out);
+  }
   std::printf("report %s: %zu finished runs (%d unfinished or unreadable left out) -> %s\n", req.name.c_str(), runs.size(), skipped,
               out.c_str());
   return static_cast<int>(runs.size());
