@@ -209,29 +209,34 @@ torch::Tensor SacCore::encode(const torch::Tensor& x) { return nets_->policy->en
 torch::Tensor SacCore::critic_features(const torch::Tensor& encoded) { return nets_->critic->features(encoded); }
 int SacCore::critic_feature_dims() const { return cfg_.input == "pixels" ? cfg_.feature_dims : spec_.proprio_dims; }
 
+torch::Tensor n_step_target(const torch::Tensor& rewards, const ReplayBatch& batch, const torch::Tensor& next_value, double gamma) {
+  if (rewards.dim() != 2 || rewards.size(0) != batch.size() || rewards.size(1) != batch.n)
+    throw std::logic_error("n-step target: rewards must be [B, n] for a batch of B and n steps");
+  const torch::Tensor powers = torch::pow(gamma, torch::arange(batch.n, torch::kDouble)).to(rewards.scalar_type());
+  const torch::Tensor ret = (rewards * batch.reward_mask.to(rewards.scalar_type()) * powers.unsqueeze(0)).sum(1, true);
+  const torch::Tensor discount = (torch::pow(gamma, batch.steps.to(torch::kDouble)) * batch.not_terminal.to(torch::kDouble)).to(rewards.scalar_type());
+  return ret + discount.unsqueeze(1) * next_value;
+}
+
 agents::Scalars SacCore::update(const ReplayBatch& batch, const RewardFn& reward_fn) {
   Nets& n = *nets_;
   const long B = batch.size();
   const torch::Tensor alpha = n.log_alpha.exp().detach();
 
-  // n-step return: sum_{i<m} gamma^i r_{t+i} + gamma^m (1 - terminal) V(o_{t+m}); the last
-  // position column is o_{t+m} (positions are clipped there).
-  torch::Tensor rewards = reward_fn(batch).detach();
+  // Rewards from the method's current reward model, for this batch only (never stored).
+  const torch::Tensor rewards = reward_fn(batch).detach().to(torch::kFloat);
   if (rewards.dim() != 2 || rewards.size(0) != B || rewards.size(1) != batch.n)
     throw std::logic_error("SacCore: the reward function must return [B, n] rewards");
-  rewards = rewards.to(torch::kFloat) * batch.reward_mask;
-  const torch::Tensor powers = torch::pow(cfg_.gamma, torch::arange(batch.n, torch::kFloat));
-  const torch::Tensor n_step_return = (rewards * powers.unsqueeze(0)).sum(1, true);
-  const torch::Tensor discount = (torch::pow(cfg_.gamma, batch.steps.to(torch::kFloat)) * batch.not_terminal).unsqueeze(1);
 
   const torch::Tensor obs = inputs(batch.at(0), true);
   torch::Tensor target;
   {
     torch::NoGradGuard no_grad;
+    // The last position column is o_{t+m}: positions are clipped at the episode end.
     const torch::Tensor next = n.policy->encode(inputs(batch.at(batch.n), true));
     auto [a2, logp2] = n.policy->actor->sample(next);
     auto [tq1, tq2] = n.critic_target->forward(next, a2);
-    target = n_step_return + discount * (torch::min(tq1, tq2) - alpha * logp2);
+    target = n_step_target(rewards, batch, torch::min(tq1, tq2) - alpha * logp2, cfg_.gamma);
   }
   const torch::Tensor enc = n.policy->encode(obs);
   auto [q1, q2] = n.critic->forward(enc, batch.action);
@@ -260,7 +265,7 @@ agents::Scalars SacCore::update(const ReplayBatch& batch, const RewardFn& reward
           {"alpha", n.log_alpha.exp().item<double>()},
           {"entropy", -logp.mean().item<double>()},
           {"q_mean", q1.mean().item<double>()},
-          {"reward_mean", (rewards.sum() / batch.reward_mask.sum()).item<double>()}};
+          {"reward_mean", ((rewards * batch.reward_mask).sum() / batch.reward_mask.sum()).item<double>()}};
 }
 
 void SacCore::save(const fs::path& dir) const {

@@ -64,6 +64,10 @@ struct CoreSpec {
 // Columns at or past batch.steps are ignored (their positions are clipped duplicates).
 using RewardFn = std::function<torch::Tensor(const ReplayBatch&)>;
 
+// The n-step TD target: sum_{i<m} gamma^i r_i + gamma^m not_terminal next_value, with
+// rewards [B, n] (columns i >= m ignored) and next_value [B, 1] the soft value at o_{t+m}.
+torch::Tensor n_step_target(const torch::Tensor& rewards, const ReplayBatch& batch, const torch::Tensor& next_value, double gamma);
+
 class SacCore {
  public:
   SacCore(const SacConfig& cfg, const CoreSpec& spec, std::uint64_t seed);

@@ -1,0 +1,37 @@
+#include "baselines/dadac/discriminator.hpp"
+
+#include "agents/nn.hpp"
+
+namespace sb::baselines::dadac {
+
+DiscriminatorImpl::DiscriminatorImpl(int feature_dims, const std::vector<int>& hidden) {
+  net = register_module("net", agents::nn::mlp(feature_dims, hidden, 1, agents::nn::Act::kReLU));
+}
+
+torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& features) { return net->forward(features); }
+
+torch::Tensor disc_features(common::SacCore& core, const common::Replay& replay, const torch::Tensor& pos, bool augment) {
+  torch::NoGradGuard no_grad;
+  return core.critic_features(core.encode(core.inputs(replay, pos, augment)));
+}
+
+torch::Tensor dac_rewards(common::SacCore& core, Discriminator& disc, const common::ReplayBatch& batch) {
+  // All n reached observations in one pass: positions o_{t+1}, ..., o_{t+n} (row-major [B, n]).
+  const torch::Tensor reached = batch.pos.narrow(1, 1, batch.n).reshape({-1});
+  torch::NoGradGuard no_grad;
+  return disc->forward(disc_features(core, core.replay(), reached, false)).reshape({batch.size(), batch.n});
+}
+
+DiscLoss disc_loss(Discriminator& disc, const torch::Tensor& expert_features, const torch::Tensor& policy_features, double gp_lambda) {
+  DiscLoss out;
+  out.expert_logit = disc->forward(expert_features);
+  out.policy_logit = disc->forward(policy_features);
+  const torch::Tensor logits = torch::cat({out.expert_logit, out.policy_logit});
+  const torch::Tensor labels = torch::cat({torch::ones_like(out.expert_logit), torch::zeros_like(out.policy_logit)});
+  out.bce = torch::binary_cross_entropy_with_logits(logits, labels);
+  out.gp = common::gradient_penalty([&](const torch::Tensor& x) { return disc->forward(x); }, expert_features, policy_features, gp_lambda);
+  out.total = out.bce + out.gp;
+  return out;
+}
+
+}  // namespace sb::baselines::dadac

@@ -1,0 +1,108 @@
+// DA-DAC(-AS): the discriminator's reward is recomputed from the current D on every sampled
+// batch, and its loss carries the input-gradient penalty.
+#include <gtest/gtest.h>
+
+#include "baselines/common/sac_core.hpp"
+#include "baselines/dadac/discriminator.hpp"
+
+namespace sb::baselines::dadac {
+namespace {
+
+common::SacConfig tiny_pixels() {
+  common::SacConfig c;
+  c.conv_channels = 4;
+  c.conv_layers = 2;
+  c.feature_dims = 8;
+  c.hidden = {16};
+  c.batch_size = 16;
+  c.random_steps = 100;
+  c.update_after = 0;
+  c.replay_capacity = 500;
+  return c;
+}
+
+sim::Observation noise_obs(sim::Rng& rng) {
+  sim::Observation o;
+  o.image.width = o.image.height = 16;
+  o.image.rgb.resize(16 * 16 * 3);
+  for (auto& v : o.image.rgb) v = static_cast<std::uint8_t>(rng.uniform() * 256);
+  o.proprio = {rng.normal(), rng.normal()};
+  return o;
+}
+
+// Two episodes of random frames through the core's own acting path.
+void collect(common::SacCore& core, sim::Rng& rng) {
+  for (int e = 0; e < 2; ++e) {
+    sim::Observation o = noise_obs(rng);
+    core.begin_episode(o, false);
+    for (int t = 0; t < 20; ++t) {
+      const sim::Action a = core.act(o, false);
+      sim::Step s;
+      s.obs = noise_obs(rng);
+      s.truncated = t == 19;
+      core.observe(o, a, s);
+      o = s.obs;
+    }
+  }
+}
+
+TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
+  torch::manual_seed(7);
+  common::SacCore core(tiny_pixels(), {.action_dims = 9, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
+  sim::Rng rng(1);
+  collect(core, rng);
+  Discriminator disc(core.critic_feature_dims(), std::vector<int>{16, 16});
+  const common::ReplayBatch batch = core.sample();
+
+  const torch::Tensor r1 = dac_rewards(core, disc, batch);
+  ASSERT_EQ(r1.sizes(), (std::vector<long>{batch.size(), batch.n}));
+  // By hand: column i is D's logit on the critic features of o_{t+i+1}, unaugmented.
+  for (int i = 0; i < batch.n; ++i) {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor logit = disc->forward(core.critic_features(core.encode(core.inputs(batch.at(i + 1).contiguous(), false))));
+    EXPECT_TRUE(torch::allclose(r1.select(1, i), logit.squeeze(1), 1e-5, 1e-6)) << "column " << i;
+  }
+  // Same batch, same D: the same rewards (no augmentation noise in the reward).
+  EXPECT_TRUE(torch::equal(dac_rewards(core, disc, batch), r1));
+
+  // One discriminator step changes D; the same batch now gets new rewards.
+  torch::optim::Adam opt(disc->parameters(), torch::optim::AdamOptions(1e-2));
+  const torch::Tensor expert = disc_features(core, core.replay(), core.replay().sample_positions(16, core.rng(), 1), true);
+  const torch::Tensor agent = disc_features(core, core.replay(), batch.at(1).contiguous(), true);
+  const DiscLoss loss = disc_loss(disc, expert, agent, 10.0);
+  opt.zero_grad();
+  loss.total.backward();
+  opt.step();
+  const torch::Tensor r2 = dac_rewards(core, disc, batch);
+  EXPECT_GT((r2 - r1).abs().max().item<double>(), 1e-4);
+
+  // The core's update asks for rewards on the batch it trains on, every time.
+  int calls = 0;
+  core.update(batch, [&](const common::ReplayBatch& b) {
+    ++calls;
+    EXPECT_TRUE(torch::equal(b.pos, batch.pos));
+    return dac_rewards(core, disc, b);
+  });
+  core.update([&](const common::ReplayBatch& b) {
+    ++calls;
+    return dac_rewards(core, disc, b);
+  });
+  EXPECT_EQ(calls, 2);
+}
+
+TEST(DadacDiscriminator, LossIsBceOfBothHalvesPlusThePenalty) {
+  torch::manual_seed(8);
+  Discriminator disc(6, std::vector<int>{8});
+  const torch::Tensor expert = torch::randn({5, 6}) + 1.0, agent = torch::randn({5, 6}) - 1.0;
+  const DiscLoss l = disc_loss(disc, expert, agent, 10.0);
+  const torch::Tensor pe = torch::sigmoid(disc->forward(expert)), pa = torch::sigmoid(disc->forward(agent));
+  const double bce = -(torch::log(pe).sum() + torch::log(1 - pa).sum()).item<double>() / 10.0;
+  EXPECT_NEAR(l.bce.item<double>(), bce, 1e-5);
+  EXPECT_GE(l.gp.item<double>(), 0.0);
+  EXPECT_NEAR(l.total.item<double>(), l.bce.item<double>() + l.gp.item<double>(), 1e-6);
+  // Lambda 0 leaves the BCE alone.
+  EXPECT_NEAR(disc_loss(disc, expert, agent, 0.0).gp.item<double>(), 0.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace sb::baselines::dadac
