@@ -3,6 +3,7 @@
 #include "agents/sac/sac_state.hpp"
 #include "agents/sensor/sensor_agent.hpp"
 #include "baselines/bc/bc.hpp"
+#include "baselines/dadac/dadac.hpp"
 #include "baselines/disentangail/disentangail.hpp"
 #include "baselines/tpil/tpil.hpp"
 #include "benchmarks/cli_error.hpp"
@@ -18,6 +19,8 @@ const std::vector<agents::MethodInfo>& methods() {
       agents::vmail_as_method(),
       agents::sensor_decoupled_method(),
       baselines::bc_method(),
+      baselines::dadac_as_method(),
+      baselines::dadac_method(),
       baselines::tpil_method(),
       baselines::disentangail_method(),
       agents::sac_state_method(),
