@@ -88,8 +88,11 @@ cleanup() {
     done
     say "daemons stopped"
   fi
-  [ -f "$registry" ] && grep -vF "$tmp" "$registry" >"$registry.new" && mv "$registry.new" "$registry"
-  [ -s "$registry" ] || rm -f "$registry"
+  if [ -f "$registry" ]; then
+    grep -vF "$tmp" "$registry" >"$registry.new"
+    mv "$registry.new" "$registry"
+    [ -s "$registry" ] || rm -f "$registry"
+  fi
   if [ "$rc" -eq 0 ] && [ "${SB_SLURM_KEEP:-0}" != 1 ]; then
     rm -rf "$tmp"
   else
@@ -275,6 +278,7 @@ say "resubmission skipped all $ncells finished cells"
 
 # --- the same matrix locally, then the CSVs side by side -------------------------------------
 local_start=$(date +%s)
+export OMP_NUM_THREADS=1  # as in the array tasks (the scripts export OMP_NUM_THREADS=--threads)
 "$bin" matrix --preset smoke "${select[@]}" --runs "$tmp/local-runs" --jobs "$cpus" --threads 1 >"$tmp/log/local-matrix.out" 2>&1 ||
   { tail -20 "$tmp/log/local-matrix.out"; fail "the local smoke matrix failed"; }
 "$bin" report --name smoke --runs "$tmp/local-runs" --out "$tmp/local-results" >"$tmp/log/local-report.out" 2>&1 ||
