@@ -182,6 +182,7 @@ void add_matrix_command(CLI::App& app) {
   cmd->add_option("--views", o->spec.views, "view sets (paper, hard, consistency) or specs, comma-separated (default: the preset's)");
   cmd->add_option("--seeds", o->spec.seeds, "seeds 0..N-1 per cell (default: the preset's)")->check(CLI::Range(1, 1000));
   cmd->add_option("--set", o->spec.sets, "config override for every cell, e.g. --set agent.eps0=0.3 (repeatable)");
+  cmd->add_option("--variant", o->spec.variants, "a labelled variant of every cell, LABEL|key=value|... (repeatable; `ablation` passes the paper's)");
   cmd->add_option("--jobs", o->jobs, "cells at once")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_option("--threads", o->threads, "compute threads per cell (default: cores / jobs)")->check(CLI::Range(1, 64));
   cmd->add_flag("--plan", o->plan, "print the cells and their states (tab-separated), run nothing");

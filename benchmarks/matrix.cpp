@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 
 #include "benchmarks/cli_common.hpp"
@@ -71,15 +72,58 @@ std::string join(const std::vector<std::string>& v) {
   return s;
 }
 
-json cell_config(const MatrixSpec& spec, const Cell& cell, int threads) {
-  std::vector<std::string> sets = spec.sets;
-  if (threads > 0) sets.push_back("run.threads=" + std::to_string(threads));
-  return resolve_config(find_method(cell.method), cell.env, cell.view, static_cast<std::uint64_t>(cell.seed), spec.preset, sets);
-}
-
 fs::path claim_file(const Cell& cell) { return cell.dir.string() + ".claim"; }
 
 }  // namespace
+
+std::string variant_dir_name(const std::string& label) {
+  std::string out;
+  for (const char c : label) {
+    if (c == '/') continue;  // "w/o" reads "wo"
+    const bool safe = std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '+' || c == '-';
+    if (safe) out += c;
+    else if (!out.empty() && out.back() != '-') out += '-';
+  }
+  while (!out.empty() && out.back() == '-') out.pop_back();
+  return out;
+}
+
+Variant parse_variant(const std::string& text) {
+  Variant v;
+  std::size_t start = 0;
+  for (bool first = true;; first = false) {
+    const std::size_t bar = text.find('|', start);
+    const std::string part = text.substr(start, bar == std::string::npos ? std::string::npos : bar - start);
+    if (first) v.label = part;
+    else {
+      parse_set(part);  // throws UsageError for a malformed line
+      v.sets.push_back(part);
+    }
+    if (bar == std::string::npos) break;
+    start = bar + 1;
+  }
+  v.dir = variant_dir_name(v.label);
+  if (v.dir.empty() || v.dir.front() == '.') throw UsageError("bad variant '" + text + "': want LABEL or LABEL|key=value|... with a label of letters or digits");
+  return v;
+}
+
+std::string format_variant(const Variant& v) {
+  std::string s = v.label;
+  for (const auto& set : v.sets) s += "|" + set;
+  return s;
+}
+
+Variant cell_variant(const MatrixSpec& spec, const Cell& cell) {
+  if (cell.variant < 0) return {};
+  return parse_variant(spec.variants.at(static_cast<std::size_t>(cell.variant)));
+}
+
+json cell_config(const MatrixSpec& spec, const Cell& cell, int threads) {
+  std::vector<std::string> sets = spec.sets;
+  for (const auto& s : cell_variant(spec, cell).sets) sets.push_back(s);
+  if (threads > 0) sets.push_back("run.threads=" + std::to_string(threads));
+  return resolve_config(find_method(cell.method), cell.env, cell.view, static_cast<std::uint64_t>(cell.seed), spec.preset, sets);
+}
 
 MatrixSpec complete_spec(MatrixSpec spec) {
   const json preset = load_preset(spec.preset);
@@ -102,19 +146,41 @@ MatrixSpec complete_spec(MatrixSpec spec) {
     for (const auto& x : expand_view_set(v))
       if (std::find(views.begin(), views.end(), x) == views.end()) views.push_back(x);
   spec.views = views;
+  // Variants: distinct directories, and every set line valid for every method (checked now
+  // rather than when the cell runs).
+  std::vector<std::string> dirs;
+  for (const auto& text : spec.variants) {
+    const Variant v = parse_variant(text);
+    if (std::find(dirs.begin(), dirs.end(), v.dir) != dirs.end())
+      throw UsageError("variants '" + text + "' and another share the directory name '" + v.dir + "'");
+    dirs.push_back(v.dir);
+    std::vector<std::string> sets = spec.sets;
+    sets.insert(sets.end(), v.sets.begin(), v.sets.end());
+    for (const auto& method : spec.methods)
+      for (const auto& env : spec.envs) resolve_config(find_method(method), env, spec.views.front(), 0, spec.preset, sets);
+  }
   return spec;
 }
 
 std::vector<Cell> expand_cells(const MatrixSpec& spec) {
   std::vector<Cell> cells;
+  // A matrix without variants has one "no variant" (-1) and no variant level in its paths.
+  std::vector<int> variants;
+  for (int i = 0; i < static_cast<int>(spec.variants.size()); ++i) variants.push_back(i);
+  if (variants.empty()) variants.push_back(-1);
   for (const auto& env : spec.envs)
     for (const auto& method : spec.methods)
-      for (const auto& view : spec.views)
-        for (int seed = 0; seed < spec.seeds; ++seed) {
-          Cell c{static_cast<int>(cells.size()), env, method, view, seed, {}};
-          c.dir = spec.runs / spec.name / env / method / view / ("seed" + std::to_string(seed));
-          cells.push_back(c);
-        }
+      for (const int variant : variants)
+        for (const auto& view : spec.views)
+          for (int seed = 0; seed < spec.seeds; ++seed) {
+            Cell c;
+            c.index = static_cast<int>(cells.size());
+            c.env = env, c.method = method, c.view = view, c.seed = seed, c.variant = variant;
+            fs::path base = spec.runs / spec.name / env / method;
+            if (variant >= 0) base /= parse_variant(spec.variants[static_cast<std::size_t>(variant)]).dir;
+            c.dir = base / view / ("seed" + std::to_string(seed));
+            cells.push_back(c);
+          }
   return cells;
 }
 
@@ -144,6 +210,10 @@ std::vector<std::string> matrix_args(const MatrixSpec& spec) {
     a.push_back("--set");
     a.push_back(s);
   }
+  for (const auto& v : spec.variants) {
+    a.push_back("--variant");
+    a.push_back(v);
+  }
   return a;
 }
 
@@ -161,6 +231,11 @@ int run_cell(const MatrixSpec& spec, const Cell& cell, int threads, bool quiet) 
 
   const json config = cell_config(spec, cell, threads);
   const agents::MethodInfo& method = find_method(cell.method);
+  if (cell.variant >= 0) {
+    const Variant v = cell_variant(spec, cell);
+    fs::create_directories(cell.dir);
+    write_json_file(cell.dir / "variant.json", {{"label", v.label}, {"sets", v.sets}, {"order", cell.variant}});
+  }
   try {
     RunRequest req;
     req.config = config;

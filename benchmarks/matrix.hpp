@@ -1,9 +1,12 @@
 // The benchmark matrix: env x method x view x seed cells, each one run directory
 // <runs>/<name>/<env>/<method>/<view>/seed<k>. Cells are numbered in a fixed order so that an
 // external executor (Slurm, see cmd_slurm.cpp) can run cell K with `matrix ... --cell K`.
+// A matrix may also have variants (the ablation: labelled sets of --set lines on the same
+// method); its cells then live in <runs>/<name>/<env>/<method>/<variant dir>/<view>/seed<k>.
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -18,13 +21,28 @@ struct MatrixSpec {
   std::vector<std::string> views;      // set names (paper, hard, consistency) or specs; empty: preset's
   int seeds = 0;                       // 0: the preset's
   std::vector<std::string> sets;       // --set lines for every cell
+  // Variants, each "LABEL" or "LABEL|key=value|key=value" (e.g. "w/o SA|agent.separate_actors=false").
+  // Empty: the plain matrix, one cell per env x method x view x seed.
+  std::vector<std::string> variants;
 };
+
+struct Variant {
+  std::string label;              // as in the paper's tables: "w/o SA", "DE-(5,1)", "eps0=0.01"
+  std::vector<std::string> sets;  // its --set lines, applied after the matrix's own
+  std::string dir;                // directory name: the label made path-safe ("wo-SA", "DE-5-1")
+};
+// Parses "LABEL|set|set"; throws UsageError for an empty label or a malformed set line.
+Variant parse_variant(const std::string& text);
+std::string format_variant(const Variant& v);
+// "w/o R&SA" -> "wo-R-SA", "DE-(10,5)" -> "DE-10-5", "eps0=0.01" -> "eps0-0.01".
+std::string variant_dir_name(const std::string& label);
 
 struct Cell {
   int index = 0;
   std::string env, method, view;  // view in canonical form ("d5a60e-20")
   int seed = 0;
   std::filesystem::path dir;
+  int variant = -1;  // index into the spec's variants; -1: no variants
 };
 
 enum class CellState { kTodo, kPartial, kRunning, kDone, kFailed };
@@ -48,7 +66,13 @@ CellState cell_state(const MatrixSpec& complete, const Cell& cell);
 // cluster): "--preset P --name N --runs DIR --envs ... --methods ... --views ... --seeds S".
 std::vector<std::string> matrix_args(const MatrixSpec& complete);
 
-// Runs one cell in this process under its claim (flock on <dir>.claim). Returns 0 when the
+// The variant of a cell (an empty label and no sets in a matrix without variants).
+Variant cell_variant(const MatrixSpec& complete, const Cell& cell);
+// The cell's resolved config (the matrix's --set lines, then its variant's).
+nlohmann::json cell_config(const MatrixSpec& complete, const Cell& cell, int threads);
+
+// Runs one cell in this process under its claim (flock on <dir>.claim). A variant cell also gets
+// <dir>/variant.json ({"label", "sets", "order"}), which the ablation report reads. Returns 0 when the
 // cell is done, 1 when training failed (status.json says why), 3 when another process holds
 // the claim. Throws UsageError for bad input.
 int run_cell(const MatrixSpec& complete, const Cell& cell, int threads, bool quiet);
