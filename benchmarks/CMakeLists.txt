@@ -3,11 +3,14 @@ add_library(sb_bench STATIC
   cli_common.cpp config.cpp csv.cpp datasets.cpp file_lock.cpp image_io.cpp methods.cpp plot.cpp progress.cpp run_loop.cpp trivial_learner.cpp
   cmd_bench_env.cpp cmd_bench_train.cpp cmd_demos.cpp cmd_eval.cpp cmd_plot.cpp cmd_render.cpp cmd_train.cpp cmd_views.cpp
   cmd_matrix.cpp matrix.cpp cmd_report.cpp report.cpp cmd_slurm.cpp
-  cmd_robustness.cpp cmd_ablation.cpp cmd_tune.cpp report_extra.cpp)
+  cmd_robustness.cpp cmd_ablation.cpp cmd_tune.cpp report_extra.cpp tune.cpp)
 target_include_directories(sb_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(sb_bench PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# NLopt's C++ package (cmake/nlopt_cxx), pinned: a plain find_package(NLopt) finds the C one (deps.md P6).
+find_package(NLopt 2.7 REQUIRED CONFIG PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/nlopt_cxx NO_DEFAULT_PATH)
 target_link_libraries(sb_bench PUBLIC sb_baselines sb_agents sb_sim CLI11::CLI11 nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_link_libraries(sb_bench PRIVATE NLopt::nlopt_cxx)
 
 add_executable(sensorbench main.cpp)
 # OSMesa must be a direct dependency of the binary that renders (deps.md P3).
