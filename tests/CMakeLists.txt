@@ -5,7 +5,7 @@ add_executable(sim_tests test_tolerance.cpp test_viewpoint.cpp test_physics.cpp 
 target_link_libraries(sim_tests PRIVATE sb_sim GTest::gtest_main PkgConfig::OSMESA)
 gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60)
 
-add_executable(harness_tests test_harness.cpp test_dataset.cpp test_matrix.cpp test_slurm.cpp)
+add_executable(harness_tests test_harness.cpp test_dataset.cpp test_matrix.cpp test_slurm.cpp test_tune.cpp)
 target_link_libraries(harness_tests PRIVATE sb_bench hdf5::hdf5 GTest::gtest_main PkgConfig::OSMESA)
 target_compile_definitions(harness_tests PRIVATE SB_BINARY="$<TARGET_FILE:sensorbench>")
 add_dependencies(harness_tests sensorbench)
