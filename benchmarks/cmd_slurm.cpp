@@ -19,8 +19,6 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
-#include <set>
-#include <sstream>
 
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
@@ -437,6 +435,7 @@ void add_slurm_command(CLI::App& app) {
   cmd->add_option("--views", o->spec.views, "view sets (paper, hard, consistency) or specs, comma-separated (default: the preset's)");
   cmd->add_option("--seeds", o->spec.seeds, "seeds 0..N-1 per cell (default: the preset's)")->check(CLI::Range(1, 1000));
   cmd->add_option("--set", o->spec.sets, "config override for every cell (repeatable)");
+  cmd->add_option("--variant", o->spec.variants, "a labelled variant of every cell, LABEL|key=value|... (repeatable, as in matrix)");
   cmd->add_option("--threads", o->threads, "compute threads per cell (default: --cpus)")->check(CLI::Range(1, 64));
   cmd->add_option("--partition", o->partition, "Slurm partition(s), checked with sinfo (default: the cluster's)");
   cmd->add_option("--time", o->time, "time limit per task: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS");

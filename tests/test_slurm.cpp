@@ -130,16 +130,25 @@ TEST(Slurm, ArrayScriptHasOneTaskPerUnfinishedCell) {
   fs::remove_all(dir);
 }
 
-// bash runs the script as Slurm would, with /bin/echo standing in for sensorbench: task 1 must
-// run cell 5 with the matrix selection, the thread count and nothing else.
+// bash runs the script as Slurm would, with a stand-in for sensorbench: task 1 must run cell 5
+// with the matrix selection, the thread count and nothing else.
 TEST(Slurm, ArrayTaskRunsItsCell) {
   const fs::path dir = fresh_dir("slurm-task");
   const fs::path script = dir / "matrix.sbatch";
-  std::ofstream(script) << array_script(example_job(dir));
+  SlurmJob quoted = example_job(dir);
+  // A stand-in that prints each argument in brackets, so that splitting would show.
+  quoted.binary = dir / "args";
+  std::ofstream(quoted.binary) << "#!/bin/sh\nprintf '[%s]' \"$@\"\necho\n";
+  fs::permissions(quoted.binary, fs::perms::owner_all);
+  // A variant has spaces, '|' and '&': it must reach the matrix as one argument, unchanged.
+  const std::string variant = "w/o R&SA|agent.separate_actors=false|agent.eps0=0";
+  quoted.matrix_args.insert(quoted.matrix_args.end(), {"--variant", variant});
+  std::ofstream(script) << array_script(quoted);
   const ProcessResult r = run_captured({"env", "SLURM_ARRAY_TASK_ID=1", "SLURM_JOB_ID=77", "bash", script.string()});
   ASSERT_TRUE(r.started);
   EXPECT_EQ(r.exit_code, 0) << r.err;
-  const std::string expected = "matrix --preset paper --name main --runs " + (dir / "runs").string() + " --threads 4 --cell 5\n";
+  const std::string expected = "[matrix][--preset][paper][--name][main][--runs][" + (dir / "runs").string() + "][--variant][" + variant +
+                               "][--threads][4][--cell][5]\n";
   EXPECT_NE(r.out.find("\n" + expected), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cell 5 exited with 0"), std::string::npos) << r.out;
 
