@@ -10,7 +10,7 @@
 namespace sb::baselines::common {
 
 // Frame stacks uint8 [B, k, H, W, 3] -> float [B, 3k, H, W] in [-0.5, 0.5] (channels of the
-// oldest frame first). Also takes single frames [B, H, W, 3] (k = 1).
+// oldest frame first), in channels-last memory order. Also takes single frames [B, H, W, 3] (k = 1).
 torch::Tensor frames_to_input(const torch::Tensor& frames_uint8);
 
 // DrQ random shift: replicate-pad each image by `pad` pixels, then crop back to H x W at an
@@ -39,6 +39,12 @@ struct PixelEncoderImpl : torch::nn::Module {
   int out_dims = 0;
 };
 TORCH_MODULE(PixelEncoder);
+
+// DrQ-v2's weight init (utils.weight_init): orthogonal weights for linear layers, orthogonal
+// with ReLU gain sqrt(2) for convolutions, zero biases. LibTorch's default (Kaiming-uniform
+// with a = sqrt(5)) shrinks the signal through each ReLU conv: on 64x64 frames its conv
+// features barely vary between images, which leaves a discriminator on them nothing to see.
+void drq_init(torch::nn::Module& module);
 
 // Linear -> LayerNorm -> tanh (DrQ-v2's trunk on top of the conv features).
 torch::nn::Sequential feature_trunk(int in, int out);

@@ -129,6 +129,8 @@ struct SacCore::Nets {
         critic_opt(concat(critic->parameters(), policy->encoder.is_empty() ? std::vector<torch::Tensor>{} : policy->encoder->parameters()),
                    torch::optim::AdamOptions(c.critic_lr)),
         alpha_opt(std::vector<torch::Tensor>{log_alpha}, torch::optim::AdamOptions(c.alpha_lr)) {
+    drq_init(*policy);
+    drq_init(*critic);
     agents::nn::hard_update(*critic_target, *critic);
     for (auto& p : critic_target->parameters()) p.set_requires_grad(false);
   }

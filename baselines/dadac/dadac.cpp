@@ -11,6 +11,8 @@
 // MLPs. The learner is SAC (the shared core) where ROT uses DDPG with scheduled noise.
 #include "baselines/dadac/dadac.hpp"
 
+#include <chrono>
+
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
 #include "baselines/common/sac_core.hpp"
@@ -86,7 +88,10 @@ class Dadac final : public agents::Learner {
     if (!core_.ready()) return {};
     agents::Scalars sum;
     const int e = cfg_.expert_batch;
+    using Clock = std::chrono::steady_clock;
+    auto ms_since = [](Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); };
     for (int u = 0; u < updates; ++u) {
+      const auto t0 = Clock::now();
       const common::ReplayBatch batch = core_.sample();
       // Discriminator step: expert stacks (any reached observation, t >= 1) vs the reached
       // observations o_{t+1} of the first e agent transitions.
@@ -97,8 +102,19 @@ class Dadac final : public agents::Learner {
       disc_opt_.zero_grad();
       loss.total.backward();
       disc_opt_.step();
+      const double disc_ms = ms_since(t0);
 
-      agents::Scalars s = core_.update(batch, [&](const common::ReplayBatch& b) { return dadac::dac_rewards(core_, disc_, b); });
+      const auto t1 = Clock::now();
+      double reward_ms = 0.0;
+      agents::Scalars s = core_.update(batch, [&](const common::ReplayBatch& b) {
+        const auto t2 = Clock::now();
+        torch::Tensor r = dadac::dac_rewards(core_, disc_, b);
+        reward_ms = ms_since(t2);
+        return r;
+      });
+      s["sac_ms"] = ms_since(t1) - reward_ms;
+      s["reward_ms"] = reward_ms;
+      s["disc_ms"] = disc_ms;
       s["disc_loss"] = loss.bce.item<double>();
       s["disc_gp"] = loss.gp.item<double>();
       s["disc_expert_logit"] = loss.expert_logit.mean().item<double>();

@@ -6,6 +6,7 @@ namespace sb::baselines::dadac {
 
 DiscriminatorImpl::DiscriminatorImpl(int feature_dims, const std::vector<int>& hidden) {
   net = register_module("net", agents::nn::mlp(feature_dims, hidden, 1, agents::nn::Act::kReLU));
+  common::drq_init(*this);  // orthogonal, as DAC and DrQ-v2 initialise theirs
 }
 
 torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& features) { return net->forward(features); }

@@ -86,6 +86,33 @@ TEST(RandomShift, KeepsShapeMovesContentAndKeepsPixelValues) {
   EXPECT_TRUE(torch::equal(random_shift(x, 0), x));
 }
 
+TEST(FramesToInput, StacksOldestFrameChannelsFirstInHalfRange) {
+  const torch::Tensor f = torch::arange(2 * 2 * 3 * 4 * 3, torch::kInt64).remainder(256).to(torch::kUInt8).reshape({2, 2, 3, 4, 3});
+  const torch::Tensor x = frames_to_input(f);
+  ASSERT_EQ(x.sizes(), (std::vector<long>{2, 6, 3, 4}));
+  EXPECT_TRUE(x.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  for (long b = 0; b < 2; ++b)
+    for (long c = 0; c < 6; ++c)
+      for (long y = 0; y < 3; ++y)
+        for (long w = 0; w < 4; ++w)
+          ASSERT_NEAR(x[b][c][y][w].item<float>(), f[b][c / 3][y][w][c % 3].item<int>() / 255.0 - 0.5, 1e-6);
+  EXPECT_EQ(frames_to_input(f.select(1, 0)).size(1), 3);  // single frames
+}
+
+TEST(DrqInit, OrthogonalWeightsZeroBiases) {
+  torch::manual_seed(5);
+  torch::nn::Sequential net(torch::nn::Linear(6, 4), torch::nn::ReLU(), torch::nn::Linear(4, 4));
+  drq_init(*net);
+  for (const auto& p : net->named_parameters()) {
+    if (p.key().find("bias") != std::string::npos) {
+      EXPECT_EQ(p.value().abs().max().item<float>(), 0.0f);
+    } else {
+      const torch::Tensor w = p.value();  // rows orthonormal (out <= in)
+      EXPECT_TRUE(torch::allclose(w.matmul(w.t()), torch::eye(w.size(0)), 1e-5, 1e-5)) << p.key();
+    }
+  }
+}
+
 TEST(GradientPenalty, MatchesFiniteDifferenceInputGradient) {
   torch::manual_seed(2);
   auto net = agents::nn::mlp(5, {7, 7}, 1, agents::nn::Act::kTanh);
