@@ -62,7 +62,8 @@ std::string label(const Cell& c) { return c.env + "/" + c.method + "/" + c.view 
 
 // Spawns `sensorbench matrix <selection> --cell K --threads T --quiet`, output into the cell's log.
 pid_t spawn_cell(const MatrixSpec& spec, const Cell& cell, int threads) {
-  std::vector<std::string> args = {"/proc/self/exe", "matrix"};
+  // argv[0] names the real binary so that `ps` shows what runs; exec goes through /proc/self/exe.
+  std::vector<std::string> args = {fs::read_symlink("/proc/self/exe").string(), "matrix"};
   for (const auto& a : matrix_args(spec)) args.push_back(a);
   for (const std::string& a : {std::string("--cell"), std::to_string(cell.index), std::string("--threads"), std::to_string(threads),
                                std::string("--quiet")})

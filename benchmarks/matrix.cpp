@@ -184,9 +184,11 @@ std::vector<Cell> expand_cells(const MatrixSpec& spec) {
   return cells;
 }
 
-CellState cell_state(const MatrixSpec& spec, const Cell& cell) {
+namespace {
+
+// The state the cell's files show, ignoring claims (run_cell asks this while holding its own).
+CellState state_from_files(const MatrixSpec& spec, const Cell& cell) {
   if (!fs::exists(cell.dir)) return CellState::kTodo;
-  if (fs::exists(claim_file(cell)) && !FileLock(claim_file(cell).string(), false).held()) return CellState::kRunning;
   const fs::path status_file = cell.dir / "status.json";
   if (fs::exists(status_file)) {
     json status;
@@ -201,6 +203,13 @@ CellState cell_state(const MatrixSpec& spec, const Cell& cell) {
     if (state == "finished" && status.value("total_env_steps", -1L) == budget) return CellState::kDone;
   }
   return fs::exists(cell.dir / "config.json") ? CellState::kPartial : CellState::kTodo;
+}
+
+}  // namespace
+
+CellState cell_state(const MatrixSpec& spec, const Cell& cell) {
+  if (fs::exists(claim_file(cell)) && !FileLock(claim_file(cell).string(), false).held()) return CellState::kRunning;
+  return state_from_files(spec, cell);
 }
 
 std::vector<std::string> matrix_args(const MatrixSpec& spec) {
@@ -227,7 +236,7 @@ int run_cell(const MatrixSpec& spec, const Cell& cell, int threads, bool quiet) 
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
   claim.describe("pid " + std::to_string(::getpid()) + " host " + host + "\n");
-  if (cell_state(spec, cell) == CellState::kDone) return 0;
+  if (state_from_files(spec, cell) == CellState::kDone) return 0;
 
   const json config = cell_config(spec, cell, threads);
   const agents::MethodInfo& method = find_method(cell.method);

@@ -326,7 +326,7 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
       const json config = stored.at("resolved");
       const json data = stored.value("data", json::object());
       agents::DataPaths paths{data.value("expert_demos", ""), data.value("prior_expert_view", ""), data.value("prior_agent_view", "")};
-      if (!fs::exists(r->dir / "policy.pt")) continue;
+      if (!fs::exists(r->dir / "policy.pt") || !find_method(r->method).needs.images) continue;  // nothing to show
       std::unique_ptr<agents::Learner> learner;
       try {
         learner = make_learner(config, paths);

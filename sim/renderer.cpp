@@ -19,7 +19,7 @@ namespace {
 // Every GL entry point is fetched through OSMesaGetProcAddress: LibTorch drags in glvnd's
 // libGL, which exports the same symbols, so plain linking would depend on load order (deps.md P3).
 #define SB_GL_FUNCTIONS(X)                                                                                       \
-  X(glViewport) X(glClearColor) X(glClearStencil) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode)              \
+  X(glViewport) X(glPixelStorei) X(glClearColor) X(glClearStencil) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode)              \
   X(glLoadIdentity) X(glLoadMatrixd) X(glMultMatrixd) X(glPushMatrix) X(glPopMatrix) X(glTranslated) X(glScaled)   \
   X(glLightfv) X(glLightf) X(glLightModelfv) X(glLightModeli) X(glMaterialfv) X(glMaterialf) X(glShadeModel)       \
   X(glGenLists) X(glNewList) X(glEndList) X(glCallList) X(glDeleteLists) X(glBegin) X(glEnd) X(glVertex3d)         \
@@ -176,6 +176,10 @@ struct Renderer::Impl {
         const float* c = ((x < size / 2) != (y < size / 2)) ? kCheckB : kCheckA;
         for (int ch = 0; ch < 3; ++ch) level[(static_cast<std::size_t>(y) * size + x) * 3 + ch] = static_cast<std::uint8_t>(std::lround(c[ch] * 255));
       }
+    // Tightly packed RGB rows: with GL's default 4-byte row alignment the 2x2 and 1x1 mip levels
+    // (6- and 3-byte rows) would be read past the buffer's end, so far-away floor pixels would
+    // depend on heap garbage and differ from process to process.
+    gl.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     for (int lod = 0;; ++lod) {
       gl.glTexImage2D(GL_TEXTURE_2D, lod, GL_RGB, size, size, 0, GL_RGB, GL_UNSIGNED_BYTE, level.data());
       if (size == 1) break;

@@ -222,3 +222,22 @@ TEST(Datasets, RecordingTwiceGivesIdenticalBytes) {
   EXPECT_THROW(record_dataset(r, dir / "c.h5"), UsageError);
   fs::remove_all(dir);
 }
+
+// Far views show the floor's smallest mip levels; they once depended on heap bytes past the
+// texture buffer (GL's 4-byte unpack alignment on 6-byte rows), so two processes rendered
+// different pixels. Separate processes, because one process reuses its own heap.
+TEST(Render, FarViewIsIdenticalAcrossProcesses) {
+  const fs::path dir = fresh_dir("render");
+  fs::create_directories(dir);
+  std::vector<std::string> bytes;
+  for (int k = 0; k < 3; ++k) {
+    const fs::path out = dir / ("far" + std::to_string(k) + ".png");
+    ASSERT_EQ(run_binary({"render", "--env", "cheetah", "--view", "d10a90e-10", "--steps", "3", "--frames", "3", "--policy", "zero", "--out", out.string()}), 0);
+    std::ifstream in(out, std::ios::binary);
+    bytes.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  EXPECT_FALSE(bytes[0].empty());
+  EXPECT_EQ(bytes[0], bytes[1]);
+  EXPECT_EQ(bytes[0], bytes[2]);
+  fs::remove_all(dir);
+}

@@ -85,10 +85,12 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   const auto mtime = fs::last_write_time(expand_cells(s)[0].dir / "eval.csv");
   ASSERT_EQ(run_binary(matrix_cmd(s, {"--jobs", "2"})), 0);  // nothing left to run
   EXPECT_EQ(fs::last_write_time(expand_cells(s)[0].dir / "eval.csv"), mtime);
-  EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "3"})), 0);  // a done cell returns at once
+  const auto mtime3 = fs::last_write_time(expand_cells(s)[3].dir / "eval.csv");
+  EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "3"})), 0);  // a done cell returns at once, untouched
+  EXPECT_EQ(fs::last_write_time(expand_cells(s)[3].dir / "eval.csv"), mtime3);
   EXPECT_EQ(run_binary(matrix_cmd(s, {"--cell", "8"})), 2);  // out of range
 
-  ReportRequest r{runs, "t", runs / "report1", false};
+  ReportRequest r{runs, "t", runs / "report1", true};  // figures too: a network-free, image-free method has no strip
   EXPECT_EQ(write_report(r), 8);
   ReportRequest r2{runs, "t", runs / "report2", false};
   write_report(r2);
