@@ -66,9 +66,12 @@ PreprocessorImpl::PreprocessorImpl(const std::vector<int>& filters, int image_si
   torch::nn::Sequential seq;
   int in = 3, size = image_size;
   for (std::size_t k = 0; k < filters.size(); ++k) {
+    // The reference's conv -> tanh -> maxpool, computed as conv -> maxpool -> tanh: tanh is
+    // increasing, so both give the same values and gradients, and this evaluates 4x fewer
+    // tanh (which was a third of the training time at 64x64).
     seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, filters[k], 3).padding(1)));
-    if (k + 1 < filters.size()) seq->push_back(torch::nn::Tanh());
     seq->push_back(torch::nn::MaxPool2d(torch::nn::MaxPool2dOptions(2).ceil_mode(true)));  // Keras 'same' pooling
+    if (k + 1 < filters.size()) seq->push_back(torch::nn::Tanh());
     in = filters[k];
     size = (size + 1) / 2;
   }

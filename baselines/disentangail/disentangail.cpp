@@ -12,6 +12,7 @@
 // convention, applied to expert, prior and agent data alike; the reference pads with black).
 #include "baselines/disentangail/disentangail.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -175,6 +176,7 @@ agents::Scalars DisentanGail::train(int updates, const agents::TrainProgress&) {
   };
   const StackSampler sampler = [this](Source s, int n) { return sample_stacks(s, n); };
   const int d_updates = std::max(1, static_cast<int>(std::lround(updates * cfg_.disc_updates_per_update)));
+  const auto t0 = std::chrono::steady_clock::now();
   for (int u = 0; u < d_updates; ++u) {
     StackBatches batches;
     batches.agent = sample_stacks(Source::kAgent, cfg_.disc.agent_batch);
@@ -189,12 +191,15 @@ agents::Scalars DisentanGail::train(int updates, const agents::TrainProgress&) {
   for (const auto& [k, v] : sums) out[k] = v / d_updates;
   if (out.count("mi")) disc_.adapt_mi_coef(out["mi"]);
   out["mi_coef"] = disc_.mi_coef();  // after this round's rule
+  const auto t1 = std::chrono::steady_clock::now();
+  out["disc_ms"] = std::chrono::duration<double, std::milli>(t1 - t0).count() / d_updates;  // per discriminator update
 
   agents::Scalars sac_sums;
   const common::RewardFn reward = [this](const common::ReplayBatch& b) { return batch_rewards(b); };
   for (int u = 0; u < updates; ++u)
     for (const auto& [k, v] : core_->update(reward)) sac_sums[k] += v;
   for (const auto& [k, v] : sac_sums) out[k] = v / updates;
+  out["sac_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count() / updates;  // rewards included
   return out;
 }
 

@@ -265,7 +265,11 @@ TEST_F(DisentangailLearnerTest, CheckpointRoundTripContinuesIdenticallyInBothLea
     b->load(ck);
     const auto sb = b->train(2, {300, 400});
     ASSERT_FALSE(sa.empty());
-    for (const auto& [k, v] : sa) EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
+    for (const auto& [k, v] : sa) {
+      if (k.find("_ms") == std::string::npos) {  // not the timings
+        EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
+      }
+    }
     const sim::Observation obs = env.reset(99);
     a->begin_episode(obs, true);
     b->begin_episode(obs, true);
