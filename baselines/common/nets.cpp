@@ -52,6 +52,12 @@ torch::Tensor gradient_penalty(const std::function<torch::Tensor(const torch::Te
   return gradient_penalty_at(f, (u * a.detach() + (1.0 - u) * b.detach()), lambda);
 }
 
+int pixel_encoder_out_dims(int image_size, int channels, int layers) {
+  int size = image_size;
+  for (int l = 0; l < layers; ++l) size = (size - 3) / (l == 0 ? 2 : 1) + 1;
+  return size < 1 ? 0 : channels * size * size;
+}
+
 PixelEncoderImpl::PixelEncoderImpl(int in_channels, int image_size, int channels, int layers) {
   if (layers < 1 || channels < 1) throw std::invalid_argument("pixel encoder needs at least one layer and one channel");
   torch::nn::Sequential seq;
@@ -65,7 +71,7 @@ PixelEncoderImpl::PixelEncoderImpl(int in_channels, int image_size, int channels
   }
   if (size < 1) throw std::invalid_argument("pixel encoder: too many layers for the image size");
   convs = register_module("convs", seq);
-  out_dims = channels * size * size;
+  out_dims = pixel_encoder_out_dims(image_size, channels, layers);
 }
 
 torch::Tensor PixelEncoderImpl::forward(const torch::Tensor& x) {

@@ -1,6 +1,8 @@
 // Network pieces the off-policy imitation baselines share: DrQ's pixel encoder and random
 // shift, the frame-stack input conversion, and the WGAN-GP input-gradient penalty their
 // discriminators use. Torch types: include from .cpp files only.
+// Changes after the first commit (signatures unchanged): frames_to_input returns channels-last
+// memory (reshape it, don't view it); drq_init added, and SacCore applies it to its networks.
 #pragma once
 
 #include <torch/torch.h>
@@ -29,6 +31,9 @@ torch::Tensor gradient_penalty_at(const std::function<torch::Tensor(const torch:
 // interpolates u * a + (1 - u) * b, u ~ U(0, 1) per row. a, b: same shape [B, ...], detached.
 torch::Tensor gradient_penalty(const std::function<torch::Tensor(const torch::Tensor&)>& f, const torch::Tensor& a, const torch::Tensor& b,
                                double lambda = 10.0);
+
+// Output size of the encoder below (no module built, no random numbers drawn).
+int pixel_encoder_out_dims(int image_size, int channels, int layers);
 
 // DrQ / DrQ-v2 conv encoder: `layers` 3x3 convs of `channels` each, strides 2, 1, 1, ..., ReLU,
 // flattened. 64x64 input, 4 layers of 32: 32 x 25 x 25 = 20000 features.

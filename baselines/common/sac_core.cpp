@@ -93,8 +93,8 @@ struct TwinCriticImpl : torch::nn::Module {
 };
 TORCH_MODULE(TwinCritic);
 
-int encoded_dims(const SacConfig& c, const CoreSpec& s) {
-  return c.input == "pixels" ? PixelEncoder(3 * c.frame_stack, s.image_size, c.conv_channels, c.conv_layers)->out_dims : s.proprio_dims;
+int encoder_out_dims(const SacConfig& c, const CoreSpec& s) {
+  return c.input == "pixels" ? pixel_encoder_out_dims(s.image_size, c.conv_channels, c.conv_layers) : s.proprio_dims;
 }
 
 std::vector<torch::Tensor> concat(std::vector<torch::Tensor> a, const std::vector<torch::Tensor>& b) {
@@ -139,7 +139,7 @@ struct SacCore::Nets {
 SacCore::SacCore(const SacConfig& cfg, const CoreSpec& spec, std::uint64_t seed)
     : cfg_(cfg),
       spec_(spec),
-      nets_(std::make_unique<Nets>(cfg, spec, encoded_dims(cfg, spec))),
+      nets_(std::make_unique<Nets>(cfg, spec, encoder_out_dims(cfg, spec))),
       replay_(replay_spec(cfg, spec)),
       rng_(seed ^ 0xdac0ffee5ac0ull),
       target_entropy_(-static_cast<double>(spec.action_dims)) {}
@@ -210,6 +210,7 @@ torch::Tensor SacCore::inputs(const torch::Tensor& pos, bool augment) const { re
 torch::Tensor SacCore::encode(const torch::Tensor& x) { return nets_->policy->encode(x); }
 torch::Tensor SacCore::critic_features(const torch::Tensor& encoded) { return nets_->critic->features(encoded); }
 int SacCore::critic_feature_dims() const { return cfg_.input == "pixels" ? cfg_.feature_dims : spec_.proprio_dims; }
+int SacCore::encoded_dims() const { return encoder_out_dims(cfg_, spec_); }
 
 torch::Tensor n_step_target(const torch::Tensor& rewards, const ReplayBatch& batch, const torch::Tensor& next_value, double gamma) {
   if (rewards.dim() != 2 || rewards.size(0) != batch.size() || rewards.size(1) != batch.n)

@@ -10,6 +10,8 @@
 // Conventions follow agents/sac/sac_state.cpp (log-std squashing, target soft update after
 // every critic step, the actor loss's stray critic grads zeroed before the critic's step).
 // Torch types: include from .cpp files only.
+// Changes after the first commit (additions only): n_step_target(), encoded_dims(); the
+// networks get DrQ-v2's orthogonal init (nets.hpp drq_init); alpha_lr defaults to DrQ's 1e-3.
 //
 // Typical use inside a method's Learner:
 //   SacCore core(SacConfig::from_json(ctx.config.at("sac")), {.action_dims = 9, ...}, ctx.seed);
@@ -40,7 +42,9 @@ struct SacConfig {
   int conv_channels = 32, conv_layers = 4;
   int feature_dims = 50;             // pixels: actor and critic trunks (Linear, LayerNorm, tanh)
   std::vector<int> hidden{1024, 1024};
-  double actor_lr = 1e-4, critic_lr = 1e-4, alpha_lr = 1e-4;  // critic_lr also trains the encoder
+  // critic_lr also trains the encoder. The temperature takes DrQ's 1e-3: at 1e-4 alpha moves
+  // about 1e-4 in log per update and stays near its initial 0.1 for a whole small run.
+  double actor_lr = 1e-4, critic_lr = 1e-4, alpha_lr = 1e-3;
   double gamma = 0.99, tau = 0.01, initial_alpha = 0.1;
   int n_step = 3, batch_size = 256, shift_pad = 4;
   long replay_capacity = 150000;     // observations
@@ -93,6 +97,7 @@ class SacCore {
   torch::Tensor encode(const torch::Tensor& inputs);             // conv features (pixels) or the inputs themselves (state)
   torch::Tensor critic_features(const torch::Tensor& encoded);   // the critic trunk's output (pixels; state: identity)
   int critic_feature_dims() const;
+  int encoded_dims() const;  // size of encode()'s output
 
   Replay& replay() { return replay_; }
   const Replay& replay() const { return replay_; }

@@ -2,13 +2,16 @@
 //   1. sample an agent batch of n-step transitions from the replay (frames stacked at sampling);
 //   2. one discriminator step: expert frame stacks (the demos, expert view) against the
 //      observations the agent's transitions reached, both random-shifted, encoded by the
-//      current encoder and critic trunk without gradient; BCE + gradient penalty (lambda 10);
+//      current shared encoder without gradient; D's own trunk and MLP; BCE + gradient
+//      penalty (lambda 10) on its input;
 //   3. one SAC step (twin critics, n-step TD) whose rewards are the new D's logits on this
 //      batch, recomputed now (ROT computes them once per episode and lets them go stale).
 // The paper-size defaults are ROT's pixel DAC (algorithms.md 6.2) at 64x64: lr 1e-4, tau 0.01,
 // batch 256 with an expert half of 128, n-step 3, replay 150k, 2000 random agent steps, updates
 // every 2 agent steps from agent step 6000 (12k frames), frame stack 3, gamma 0.99, 2x1024
-// MLPs. The learner is SAC (the shared core) where ROT uses DDPG with scheduled noise.
+// MLPs. Deviations: the learner is SAC (the shared core) where ROT uses DDPG with scheduled
+// noise; D has its own trunk on the conv features where ROT reads the critic trunk's output
+// (why: discriminator.hpp).
 #include "baselines/dadac/dadac.hpp"
 
 #include <chrono>
@@ -28,11 +31,12 @@ using json = nlohmann::json;
 struct DadacConfig {
   json sac;
   bool active_camera = true;          // actor outputs motor + 3 camera actions
+  int disc_features = 50;             // D's own trunk (Linear, LayerNorm, tanh) on the conv features
   std::vector<int> disc_hidden{1024, 1024};
   double disc_lr = 1e-4, gp_lambda = 10.0;
   int expert_batch = 128;             // expert stacks per D step, matched by as many agent ones
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(DadacConfig, sac, active_camera, disc_hidden, disc_lr, gp_lambda, expert_batch)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(DadacConfig, sac, active_camera, disc_features, disc_hidden, disc_lr, gp_lambda, expert_batch)
 
 common::SacConfig default_sac() {
   common::SacConfig c;  // the core's defaults are already DAC's
@@ -53,7 +57,7 @@ class Dadac final : public agents::Learner {
   explicit Dadac(const agents::LearnerContext& ctx)
       : cfg_(ctx.config.get<DadacConfig>()),
         core_(common::SacConfig::from_json(cfg_.sac), spec(ctx, cfg_), ctx.seed),
-        disc_(core_.critic_feature_dims(), cfg_.disc_hidden),
+        disc_(core_.encoded_dims(), cfg_.disc_features, cfg_.disc_hidden),
         disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
     if (core_.config().input != "pixels") throw std::invalid_argument("config key 'agent.sac.input': DA-DAC learns from pixels");
     if (cfg_.expert_batch < 1 || cfg_.expert_batch > core_.config().batch_size)
@@ -97,8 +101,8 @@ class Dadac final : public agents::Learner {
       // observations o_{t+1} of the first e agent transitions.
       const torch::Tensor expert_pos = expert_->sample_positions(e, core_.rng(), 1);
       const torch::Tensor agent_pos = batch.at(1).narrow(0, 0, e).contiguous();
-      const auto loss = dadac::disc_loss(disc_, dadac::disc_features(core_, *expert_, expert_pos, true),
-                                         dadac::disc_features(core_, core_.replay(), agent_pos, true), cfg_.gp_lambda);
+      const auto loss = dadac::disc_loss(disc_, dadac::disc_inputs(core_, *expert_, expert_pos, true),
+                                         dadac::disc_inputs(core_, core_.replay(), agent_pos, true), cfg_.gp_lambda);
       disc_opt_.zero_grad();
       loss.total.backward();
       disc_opt_.step();

@@ -11,17 +11,22 @@
 namespace sb::baselines::dadac {
 
 // State-only discriminator (ROT's DMC setting: no actions, which also sidesteps the expert's
-// missing camera actions) on the critic trunk's features of an encoded frame stack, computed
-// without gradient so that D never trains the encoder. ReLU MLP, one logit.
+// missing camera actions) on the shared encoder's conv features of a frame stack, computed
+// without gradient so that D never trains the encoder. Its own trunk (Linear, LayerNorm,
+// tanh, as the actor's and critic's) and a ReLU MLP to one logit.
+// ROT feeds D the critic trunk's output instead; here those features collapsed while the
+// reward was still flat (per-dimension std across frames 0.009 after 500 updates, 0.12 at
+// init) and D trained on them stayed at chance (BCE 0.692 after 400 steps), while the same D
+// with its own trunk on the same conv features separated expert from agent frames (BCE 0.37).
 struct DiscriminatorImpl : torch::nn::Module {
-  DiscriminatorImpl(int feature_dims, const std::vector<int>& hidden);
-  torch::Tensor forward(const torch::Tensor& features);  // [B, F] -> [B, 1] logits
-  torch::nn::Sequential net{nullptr};
+  DiscriminatorImpl(int encoded_dims, int feature_dims, const std::vector<int>& hidden);
+  torch::Tensor forward(const torch::Tensor& encoded);  // [B, E] -> [B, 1] logits
+  torch::nn::Sequential trunk{nullptr}, net{nullptr};
 };
 TORCH_MODULE(Discriminator);
 
-// What D sees of frame stacks at replay positions: critic features of the encoded stacks, no grad.
-torch::Tensor disc_features(common::SacCore& core, const common::Replay& replay, const torch::Tensor& pos, bool augment);
+// What D sees of frame stacks at replay positions: the core's encoder output, no grad.
+torch::Tensor disc_inputs(common::SacCore& core, const common::Replay& replay, const torch::Tensor& pos, bool augment);
 
 // DAC's ("airl") reward of a sampled batch, recomputed with the current D: column i is
 // logit D(o_{t+i+1}) = log D - log(1 - D) of the observation the transition reached,
@@ -32,7 +37,7 @@ struct DiscLoss {
   torch::Tensor total, bce, gp, expert_logit, policy_logit;
 };
 // BCE with logits (expert 1, policy 0), mean over both halves, plus the WGAN-GP input-gradient
-// penalty at random interpolates of expert and policy features (same batch size).
-DiscLoss disc_loss(Discriminator& disc, const torch::Tensor& expert_features, const torch::Tensor& policy_features, double gp_lambda);
+// penalty at random interpolates of expert and policy inputs (same batch size).
+DiscLoss disc_loss(Discriminator& disc, const torch::Tensor& expert_inputs, const torch::Tensor& policy_inputs, double gp_lambda);
 
 }  // namespace sb::baselines::dadac

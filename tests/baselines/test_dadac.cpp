@@ -51,15 +51,15 @@ TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
   common::SacCore core(tiny_pixels(), {.action_dims = 9, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
   sim::Rng rng(1);
   collect(core, rng);
-  Discriminator disc(core.critic_feature_dims(), std::vector<int>{16, 16});
+  Discriminator disc(core.encoded_dims(), 8, std::vector<int>{16, 16});
   const common::ReplayBatch batch = core.sample();
 
   const torch::Tensor r1 = dac_rewards(core, disc, batch);
   ASSERT_EQ(r1.sizes(), (std::vector<long>{batch.size(), batch.n}));
-  // By hand: column i is D's logit on the critic features of o_{t+i+1}, unaugmented.
+  // By hand: column i is D's logit on the encoded stack of o_{t+i+1}, unaugmented.
   for (int i = 0; i < batch.n; ++i) {
     torch::NoGradGuard no_grad;
-    const torch::Tensor logit = disc->forward(core.critic_features(core.encode(core.inputs(batch.at(i + 1).contiguous(), false))));
+    const torch::Tensor logit = disc->forward(core.encode(core.inputs(batch.at(i + 1).contiguous(), false)));
     EXPECT_TRUE(torch::allclose(r1.select(1, i), logit.squeeze(1), 1e-5, 1e-6)) << "column " << i;
   }
   // Same batch, same D: the same rewards (no augmentation noise in the reward).
@@ -67,8 +67,8 @@ TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
 
   // One discriminator step changes D; the same batch now gets new rewards.
   torch::optim::Adam opt(disc->parameters(), torch::optim::AdamOptions(1e-2));
-  const torch::Tensor expert = disc_features(core, core.replay(), core.replay().sample_positions(16, core.rng(), 1), true);
-  const torch::Tensor agent = disc_features(core, core.replay(), batch.at(1).contiguous(), true);
+  const torch::Tensor expert = disc_inputs(core, core.replay(), core.replay().sample_positions(16, core.rng(), 1), true);
+  const torch::Tensor agent = disc_inputs(core, core.replay(), batch.at(1).contiguous(), true);
   const DiscLoss loss = disc_loss(disc, expert, agent, 10.0);
   opt.zero_grad();
   loss.total.backward();
@@ -92,7 +92,7 @@ TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
 
 TEST(DadacDiscriminator, LossIsBceOfBothHalvesPlusThePenalty) {
   torch::manual_seed(8);
-  Discriminator disc(6, std::vector<int>{8});
+  Discriminator disc(6, 4, std::vector<int>{8});
   const torch::Tensor expert = torch::randn({5, 6}) + 1.0, agent = torch::randn({5, 6}) - 1.0;
   const DiscLoss l = disc_loss(disc, expert, agent, 10.0);
   const torch::Tensor pe = torch::sigmoid(disc->forward(expert)), pa = torch::sigmoid(disc->forward(agent));
