@@ -6,6 +6,25 @@
 
 namespace sb::bench {
 
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t at = s.find(sep, start);
+    parts.push_back(s.substr(start, at == std::string::npos ? std::string::npos : at - start));
+    if (at == std::string::npos) return parts;
+    start = at + 1;
+  }
+}
+
+std::vector<std::string> split_lists(const std::vector<std::string>& items) {
+  std::vector<std::string> out;
+  for (const auto& item : items)
+    for (const auto& part : split(item, ','))
+      if (!part.empty()) out.push_back(part);
+  return out;
+}
+
 std::string checked_env(const std::string& env) {
   try {
     sim::make_task(env);

@@ -2,11 +2,18 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "sim/env.hpp"
 #include "sim/viewpoint.hpp"
 
 namespace sb::bench {
+
+// Splits at `sep`, keeping empty parts ("a::b" is {"a", "", "b"}) so malformed strings stay visible.
+std::vector<std::string> split(const std::string& s, char sep);
+// Option values that may be comma-separated and repeated ("walker,cheetah" or --envs twice),
+// flattened, empty parts dropped.
+std::vector<std::string> split_lists(const std::vector<std::string>& items);
 
 std::string checked_env(const std::string& env);            // throws UsageError for unknown envs
 sim::Viewpoint checked_view(const std::string& spec);       // throws UsageError for bad specs

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "benchmarks/cli_common.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 #include "benchmarks/matrix.hpp"
@@ -25,21 +26,6 @@ struct AblationOptions {
   bool plan = false;
 };
 
-std::vector<std::string> split_commas(const std::vector<std::string>& items) {
-  std::vector<std::string> out;
-  for (const auto& item : items) {
-    std::size_t start = 0;
-    for (;;) {
-      const std::size_t comma = item.find(',', start);
-      const std::string part = item.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-      if (!part.empty()) out.push_back(part);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
-  return out;
-}
-
 void run_ablation(const AblationOptions& o) {
   MatrixSpec spec;
   spec.preset = o.preset;
@@ -50,7 +36,7 @@ void run_ablation(const AblationOptions& o) {
   spec.views = {o.view.empty() ? paper_ablation_view(o.env) : o.view};
   spec.seeds = o.seeds;
   spec.sets = o.sets;
-  const std::vector<std::string> only = split_commas(o.only);
+  const std::vector<std::string> only = split_lists(o.only);
   std::string known;
   for (const auto& v : paper_ablation_variants()) known += (known.empty() ? "" : ", ") + v.dir;
   for (const auto& name : only) {

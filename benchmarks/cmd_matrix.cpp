@@ -14,6 +14,7 @@
 #include <memory>
 #include <thread>
 
+#include "benchmarks/cli_common.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 #include "benchmarks/config.hpp"
@@ -35,21 +36,6 @@ struct MatrixOptions {
   int jobs = 1, threads = 0, cell = -1;
   bool plan = false, quiet = false;
 };
-
-std::vector<std::string> split_list(const std::vector<std::string>& items) {
-  std::vector<std::string> out;
-  for (const auto& item : items) {
-    std::size_t start = 0;
-    while (start <= item.size()) {
-      const std::size_t comma = item.find(',', start);
-      const std::string part = item.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-      if (!part.empty()) out.push_back(part);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-  }
-  return out;
-}
 
 std::string now_hms() {
   const std::time_t t = std::time(nullptr);
@@ -151,9 +137,9 @@ int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, in
 
 void run_matrix(const MatrixOptions& o) {
   MatrixSpec spec = o.spec;
-  spec.envs = split_list(spec.envs);
-  spec.methods = split_list(spec.methods);
-  spec.views = split_list(spec.views);
+  spec.envs = split_lists(spec.envs);
+  spec.methods = split_lists(spec.methods);
+  spec.views = split_lists(spec.views);
   spec = complete_spec(spec);
   const std::vector<Cell> cells = expand_cells(spec);
   if (o.plan) {

@@ -20,6 +20,7 @@
 #include <fstream>
 #include <memory>
 
+#include "benchmarks/cli_common.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 #include "benchmarks/matrix.hpp"
@@ -33,18 +34,6 @@ namespace sb::bench {
 namespace fs = std::filesystem;
 
 namespace {
-
-// Keeps empty parts: "a::b" is {"a", "", "b"}, so malformed strings stay visible.
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> parts;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t at = s.find(sep, start);
-    parts.push_back(s.substr(start, at == std::string::npos ? std::string::npos : at - start));
-    if (at == std::string::npos) return parts;
-    start = at + 1;
-  }
-}
 
 bool all_digits(const std::string& s, std::size_t max_len = 9) {
   return !s.empty() && s.size() <= max_len && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
@@ -281,14 +270,6 @@ struct SlurmOptions {
   std::string partition, time, mem, gres, out, report_out;
   bool submit = false;
 };
-
-std::vector<std::string> split_lists(const std::vector<std::string>& items) {
-  std::vector<std::string> out;
-  for (const auto& item : items)
-    for (const auto& part : split(item, ','))
-      if (!part.empty()) out.push_back(part);
-  return out;
-}
 
 void write_script(const fs::path& file, const std::string& text) {
   std::error_code ec;

@@ -1,3 +1,4 @@
+#include "benchmarks/cli_common.hpp"
 #include "benchmarks/tune.hpp"
 
 #include <algorithm>
@@ -40,17 +41,6 @@ double number(const std::string& text, const std::string& what) {
   }
   if (used != text.size() || !std::isfinite(v)) throw UsageError("bad bound '" + text + "' in " + what + " (want a number)");
   return v;
-}
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> parts;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t at = s.find(sep, start);
-    parts.push_back(s.substr(start, at == std::string::npos ? std::string::npos : at - start));
-    if (at == std::string::npos) return parts;
-    start = at + 1;
-  }
 }
 
 double clamp_into(double v, double lo, double hi, bool ok) { return ok && v >= lo && v <= hi ? v : 0.5 * (lo + hi); }

@@ -25,16 +25,9 @@ using json = nlohmann::json;
 using sb::test::fresh_dir;
 using sb::test::run_binary;
 
-namespace {
+using sb::test::error_of;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const UsageError& e) {
-    return e.what();
-  }
-  return "";
-}
+namespace {
 
 // eval.csv without its wall-clock column.
 std::vector<std::vector<std::string>> eval_rows(const fs::path& run) {

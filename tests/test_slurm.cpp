@@ -11,9 +11,12 @@
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/config.hpp"
 #include "benchmarks/slurm.hpp"
+#include "tests/test_util.hpp"
 
 using namespace sb::bench;
 namespace fs = std::filesystem;
+
+using sb::test::error_of;
 
 namespace {
 
@@ -22,15 +25,6 @@ fs::path fresh_dir(const std::string& name) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const UsageError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 std::string read_text(const fs::path& file) {

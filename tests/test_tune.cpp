@@ -29,6 +29,8 @@ using sb::test::run_binary;
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
+using sb::test::error_of;
+
 namespace {
 
 std::string slurp(const fs::path& f) {
@@ -49,15 +51,6 @@ int run_captured(const std::vector<std::string>& args, std::string* out) {
   while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out->append(buf, n);
   const int status = ::pclose(p);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const UsageError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 std::vector<fs::path> trial_dirs(const fs::path& study) {

@@ -5,8 +5,11 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
+
+#include "benchmarks/cli_error.hpp"
 
 namespace sb::test {
 
@@ -35,6 +38,16 @@ inline int run_binary(const std::vector<std::string>& args, pid_t* child = nullp
   int status = 0;
   ::waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The message of the UsageError that f throws, or "" when it throws none.
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const sb::bench::UsageError& e) {
+    return e.what();
+  }
+  return "";
 }
 
 }  // namespace sb::test
