@@ -24,19 +24,6 @@ struct EvalOptions {
   bool json = false;
 };
 
-// Loads a learner's state from a checkpoint directory or an exported policy file.
-void load_into(agents::Learner& learner, const fs::path& source) {
-  try {
-    if (fs::is_directory(source)) learner.load(source);
-    else learner.import_policy(source);
-  } catch (const UsageError&) {
-    throw;
-  } catch (const std::exception& e) {
-    std::string why = e.what();
-    throw UsageError("corrupt checkpoint '" + source.string() + "': " + why.substr(0, why.find('\n')));
-  }
-}
-
 void run_eval(const EvalOptions& o) {
   nlohmann::json config;
   fs::path source;
@@ -65,7 +52,7 @@ void run_eval(const EvalOptions& o) {
   agents::set_compute_threads(1);
   const agents::MethodInfo& method = find_method(config.at("method"));
   auto learner = make_learner(config, {});  // acting needs no datasets
-  load_into(*learner, source);
+  load_learner_state(*learner, source);
   const EvalResult r = evaluate(*learner, make_env_config(config, method.needs), o.episodes, config.at("seed").get<std::uint64_t>() + o.seed);
   const sim::Viewpoint cam = r.mean_final_camera();
   std::printf("%s on %s from %s: return %.1f +- %.1f over %d episodes; final camera %s, view error %.3f -> %.3f\n",

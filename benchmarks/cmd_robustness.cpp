@@ -70,18 +70,6 @@ TrainedRun find_trained_run(const RobustnessOptions& o, const fs::path& dir, int
   return r;
 }
 
-void load_policy(agents::Learner& learner, const fs::path& source) {
-  try {
-    if (fs::is_directory(source)) learner.load(source);
-    else learner.import_policy(source);
-  } catch (const UsageError&) {
-    throw;
-  } catch (const std::exception& e) {
-    std::string why = e.what();
-    throw UsageError("corrupt checkpoint '" + source.string() + "': " + why.substr(0, why.find('\n')));
-  }
-}
-
 // episodes.csv (one row per episode), camera.csv (every step) and summary.json, written into a
 // temporary directory that then replaces `out` whole.
 void write_evaluation(const fs::path& out, const TrainedRun& run, const std::string& test_view, const EvalResult& r) {
@@ -161,7 +149,7 @@ void run_robustness(const RobustnessOptions& o) {
               runs.size(), tests.size(), o.episodes);
   for (const auto& run : runs) {
     auto learner = make_learner(run.config, {});  // acting needs no datasets
-    load_policy(*learner, run.source);
+    load_learner_state(*learner, run.source);
     for (const auto& test : tests) {
       json config = run.config;
       config["view"] = test;

@@ -167,6 +167,18 @@ std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::
   return method.make(ctx);
 }
 
+void load_learner_state(agents::Learner& learner, const fs::path& source) {
+  try {
+    if (fs::is_directory(source)) learner.load(source);
+    else learner.import_policy(source);
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::exception& e) {
+    const std::string why = e.what();
+    throw UsageError("corrupt checkpoint '" + source.string() + "': " + why.substr(0, why.find('\n')));
+  }
+}
+
 double EvalResult::mean() const { return returns.empty() ? NAN : std::accumulate(returns.begin(), returns.end(), 0.0) / returns.size(); }
 
 double EvalResult::stddev() const {

@@ -26,6 +26,9 @@ void run_training(const RunRequest& request);
 sim::EnvConfig make_env_config(const nlohmann::json& config, const agents::EnvNeeds& needs);
 agents::EnvSpec make_env_spec(const sim::Env& env);
 std::unique_ptr<agents::Learner> make_learner(const nlohmann::json& config, const agents::DataPaths& data);
+// Loads a checkpoint directory (learner.load) or an exported policy file (import_policy);
+// a LibTorch failure becomes a one-line UsageError naming the file.
+void load_learner_state(agents::Learner& learner, const std::filesystem::path& source);
 
 struct EvalResult {
   std::vector<double> returns;
