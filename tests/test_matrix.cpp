@@ -15,17 +15,12 @@
 
 using namespace sb::bench;
 using sb::test::fresh_dir;
+using sb::test::slurp;
 using sb::test::run_binary;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 MatrixSpec trivial_spec(const fs::path& runs) {
   MatrixSpec s;
@@ -36,6 +31,14 @@ MatrixSpec trivial_spec(const fs::path& runs) {
   s.methods = {"trivial"};
   s.views = {"d5a60e-20", "expert"};
   s.seeds = 2;
+  return complete_spec(s);
+}
+
+// One cell per env: d5a60e-20, seed 0.
+MatrixSpec two_cell_spec(const fs::path& runs) {
+  MatrixSpec s = trivial_spec(runs);
+  s.seeds = 1;
+  s.views = {"d5a60e-20"};
   return complete_spec(s);
 }
 
@@ -108,10 +111,7 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
 
 TEST(Matrix, ClaimedCellIsRefusedAndRunningCellsStayOutOfTheReport) {
   const fs::path runs = fresh_dir("claim");
-  MatrixSpec s = trivial_spec(runs);
-  s.seeds = 1;
-  s.views = {"d5a60e-20"};
-  s = complete_spec(s);
+  const MatrixSpec s = two_cell_spec(runs);
   const auto cells = expand_cells(s);
   ASSERT_EQ(run_binary(matrix_cmd(s, {"--cell", "0"})), 0);
   fs::create_directories(cells[1].dir.parent_path());
@@ -130,10 +130,7 @@ TEST(Matrix, ClaimedCellIsRefusedAndRunningCellsStayOutOfTheReport) {
 
 TEST(Matrix, FailedCellIsReportedAndDoesNotStopTheOthers) {
   const fs::path runs = fresh_dir("fail");
-  MatrixSpec s = trivial_spec(runs);
-  s.seeds = 1;
-  s.views = {"d5a60e-20"};
-  s = complete_spec(s);
+  const MatrixSpec s = two_cell_spec(runs);
   const auto cells = expand_cells(s);
   // A corrupt checkpoint makes cell 0 fail on resume; cell 1 must still run.
   fs::create_directories(cells[0].dir / "checkpoints" / "step200");

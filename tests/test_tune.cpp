@@ -25,6 +25,7 @@
 
 using namespace sb::bench;
 using sb::test::fresh_dir;
+using sb::test::slurp;
 using sb::test::run_binary;
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -33,12 +34,6 @@ using sb::test::error_of;
 
 namespace {
 
-std::string slurp(const fs::path& f) {
-  std::ifstream in(f, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Runs the binary with its stdout captured (stderr to /dev/null); returns the exit code.
 int run_captured(const std::vector<std::string>& args, std::string* out) {
