@@ -48,12 +48,16 @@ struct SensorConfig {
   // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
   // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
   std::string disc_action = "all";
+  // Initial pre-tanh std of the camera actions, which start zero-mean; 0 = Dreamer's init (std 5,
+  // random mean), under which a fresh policy slams the camera to the range limits in a few steps.
+  double sensor_init_std = 0.1;
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
       throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
     if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
+    if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
     if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
   }
@@ -61,7 +65,7 @@ struct SensorConfig {
 
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
-                                   grad_clip, gp_weight, expl_noise, min_reward, actor_units, actor_layers, critic_units, critic_layers,
+                                   grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, actor_units, actor_layers, critic_units, critic_layers,
                                    disc_units, disc_layers, state_units, prefill, disc_action)
 
 SensorConfig parse_sensor_config(const json& j) {
@@ -70,19 +74,33 @@ SensorConfig parse_sensor_config(const json& j) {
   return c;
 }
 
-// Dreamer's tanh-Normal action head: mean 5 tanh(m/5), std softplus(s + 5-ish) + 1e-4.
+// Dreamer's tanh-Normal action head: mean 5 tanh(m/5), std softplus(s + c) + 1e-4, where the
+// offset c gives each dimension its initial std (Dreamer: 5 everywhere).
 struct ActionHeadImpl : torch::nn::Module {
   torch::nn::Sequential net{nullptr};
   int dims;
+  torch::Tensor std_offset;  // [dims]; derived from the config, so not part of the checkpoint
   ActionHeadImpl(int in, int units, int layers, int dims_) : dims(dims_) {
     net = register_module("net", nn::mlp(in, std::vector<int>(layers, units), 2 * dims, nn::Act::kELU));
+    std_offset = torch::full({dims}, std::log(std::exp(5.0) - 1.0));
+  }
+  // Dimensions [first, first + count) start as a zero-mean action with pre-tanh std `init_std`:
+  // their output rows are zeroed, so the initial policy leaves them still up to its noise.
+  void start_still(int first, int count, double init_std) {
+    torch::NoGradGuard no_grad;
+    auto* last = net->ptr(net->size() - 1)->as<torch::nn::Linear>();
+    for (int half : {0, dims}) {
+      last->weight.narrow(0, half + first, count).zero_();
+      last->bias.narrow(0, half + first, count).zero_();
+    }
+    std_offset.narrow(0, first, count).fill_(std::log(std::expm1(init_std - 1e-4)));
   }
   // Reparameterised sample (stochastic) or the mode tanh(mean) (deterministic).
   torch::Tensor forward(const torch::Tensor& x, bool deterministic) {
     auto out = net->forward(x).chunk(2, -1);
     const torch::Tensor mean = 5.0 * torch::tanh(out[0] / 5.0);
     if (deterministic) return torch::tanh(mean);
-    const torch::Tensor std = torch::softplus(out[1] + std::log(std::exp(5.0) - 1.0)) + 1e-4;
+    const torch::Tensor std = torch::softplus(out[1] + std_offset) + 1e-4;
     return torch::tanh(mean + std * torch::randn_like(std));
   }
 };
@@ -109,6 +127,11 @@ struct PolicyImpl : torch::nn::Module {
     } else {
       pi = register_module("pi", ActionHead(feat, c.actor_units, c.actor_layers, active ? motor + sensor : motor));
     }
+  }
+  void start_camera_still(double init_std) {
+    if (!active) return;
+    if (separate) pi_c->start_still(0, sensor, init_std);
+    else pi->start_still(motor, sensor, init_std);
   }
   // Full 9-d action (sensor part zero without active sensing).
   torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
@@ -158,6 +181,7 @@ class SensorAgent final : public Learner {
     critic_ = register_critic(nn::mlp(model_->feat_dims(), std::vector<int>(cfg_.critic_layers, cfg_.critic_units), 1, elu));
     disc_ = sensor::Ensemble(cfg_.ensemble[0], model_->feat_dims() + disc_action_dims(), cfg_.disc_units, cfg_.disc_layers);
     wm::glorot_init(*policy_);
+    if (cfg_.sensor_init_std > 0) policy_->start_camera_still(cfg_.sensor_init_std);
     wm::glorot_init(*critic_);
     const double wd = cfg_.weight_decay >= 0 ? cfg_.weight_decay : (ctx.env.env == "cheetah" ? 0.001 : 0.0);
     auto adamw = [&](std::vector<torch::Tensor> params, double lr) {
