@@ -178,6 +178,35 @@ TEST(SensorAgent, GradientsGoOnlyWhereTheyBelong) {
   }
 }
 
+// A fresh camera policy must leave the camera where the run starts it (mode exactly 0, samples
+// small), or every "from view X" run really starts wherever the random init drives the camera.
+TEST(SensorAgent, FreshCameraPolicyStartsStill) {
+  sim::Observation obs;
+  obs.image = {64, 64, std::vector<std::uint8_t>(64 * 64 * 3, 90)};
+  obs.proprio.assign(24, 0.0);
+  const auto camera_action_spread = [&](const std::string& method, double init_std, bool deterministic) {
+    agents::LearnerContext ctx = smoke_context(method);
+    ctx.config["prefill"] = 0;
+    ctx.config["sensor_init_std"] = init_std;
+    auto learner = bench::find_method(method).make(ctx);
+    learner->begin_episode(obs, deterministic);
+    double sum_sq = 0;
+    for (int t = 0; t < 20; ++t) {
+      const sim::Action a = learner->act(obs, deterministic);
+      for (double s : a.sensor) sum_sq += s * s;
+    }
+    return std::sqrt(sum_sq / 60);
+  };
+  for (const char* method : {"sensor", "vmail-as"}) {
+    SCOPED_TRACE(method);
+    EXPECT_EQ(camera_action_spread(method, 0.1, true), 0.0);
+    // Samples: pre-tanh std 0.1 plus the exploration noise 0.1, so an RMS near 0.14.
+    EXPECT_LT(camera_action_spread(method, 0.1, false), 0.3);
+    // Dreamer's init (std 5) saturates the tanh: most samples sit near +-1.
+    EXPECT_GT(camera_action_spread(method, 0.0, false), 0.7);
+  }
+}
+
 namespace {
 
 struct MethodRunTest : ::testing::Test {
