@@ -85,6 +85,9 @@ struct MethodInfo {
   // {"run": {...harness overrides...}, "agent": {...every agent key with its default...}}
   std::function<nlohmann::json()> defaults;
   std::function<std::unique_ptr<Learner>(const LearnerContext&)> make;
+  // Whether a run with this resolved agent config learns from the simulator's true state rather
+  // than images alone (flagged `privileged` in every report table).
+  std::function<bool(const nlohmann::json& agent)> privileged = [](const nlohmann::json&) { return false; };
 };
 
 }  // namespace sb::agents

@@ -28,6 +28,13 @@ using json = nlohmann::json;
 
 namespace {
 
+// A method that is no longer registered is not flagged (its rows still show).
+bool is_privileged(const std::string& method, const json& agent) {
+  for (const auto& m : methods())
+    if (m.name == method) return m.privileged(agent);
+  return false;
+}
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Fixed formatting keeps regenerated CSVs byte-identical and diffs readable.
@@ -396,7 +403,7 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
               continue;
             }
             const json config = read_json_file(seed.path() / "config.json");
-            r.privileged = config.value("resolved", json::object()).value("agent", json::object()).value("learner", "") == "state";
+            r.privileged = is_privileged(r.method, config.value("resolved", json::object()).value("agent", json::object()));
             r.evals = read_evals(seed.path() / "eval.csv");
             if (r.evals.empty()) throw UsageError("no evaluations");
           } catch (const std::exception&) {

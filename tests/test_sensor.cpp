@@ -17,6 +17,7 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "tests/learner_checks.hpp"
 
 using namespace sb;
 namespace fs = std::filesystem;
@@ -214,14 +215,8 @@ struct MethodRunTest : ::testing::Test {
   static void SetUpTestSuite() {
     dir = fs::temp_directory_path() / ("sb-methods-" + std::to_string(::getpid()));
     fs::create_directories(dir);
-    demos = dir / "random.h5";  // stands in for expert data: shapes are what matters here
-    bench::DemoRequest r;
-    r.env = "walker";
-    r.policy = "random";
-    r.episodes = 2;
-    r.time_limit = 100;
-    r.quiet = true;
-    bench::record_dataset(r, demos);
+    demos = dir / "random.h5";  // stands in for expert data
+    test::record_random_demos("walker", demos);
   }
   static void TearDownTestSuite() { fs::remove_all(dir); }
 };
@@ -256,28 +251,6 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
     const nlohmann::json cfg = bench::resolve_config(bench::find_method(method), "walker", "d5a60e-20", 0, "smoke", {});
     agents::DataPaths data;
     data.expert_demos = demos;
-    auto a = bench::make_learner(cfg, data);
-    sim::Env env(bench::make_env_config(cfg, bench::find_method(method).needs));
-    for (int e = 0; e < 3; ++e) bench::collect_episode(*a, env, e);
-    a->train(2, {300, 1000});
-    const fs::path ck = dir / (std::string("ck-") + method);
-    fs::create_directories(ck);
-    a->save(ck);
-    // The original continues from the saved state...
-    const auto sa = a->train(1, {300, 1000});
-    // ...and a fresh learner loaded from the checkpoint (RNG states included) makes the same update.
-    auto b = bench::make_learner(cfg, data);
-    b->load(ck);
-    const auto sb = b->train(1, {300, 1000});
-    ASSERT_FALSE(sa.empty());
-    for (const auto& [k, v] : sa) {
-      if (k.find("_ms") == std::string::npos) {
-        EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
-      }
-    }
-    const sim::Observation obs = env.reset(99);
-    a->begin_episode(obs, true);
-    b->begin_episode(obs, true);
-    EXPECT_EQ(a->act(obs, true).motor, b->act(obs, true).motor);
+    test::expect_checkpoint_round_trip(cfg, data, dir / (std::string("ck-") + method), {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000});
   }
 }

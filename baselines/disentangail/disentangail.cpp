@@ -233,6 +233,7 @@ agents::MethodInfo disentangail_method() {
   m.needs = {.images = true, .active_camera = false};
   m.needs_expert_demos = true;
   m.needs_prior_data = true;
+  m.privileged = [](const nlohmann::json& agent) { return agent.value("learner", "state") == "state"; };
   m.defaults = [] {
     // One training call per 1000-step episode with one update per agent step in it: the
     // reference's n D / MI / SAC updates after each n-step trajectory.

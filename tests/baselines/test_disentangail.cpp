@@ -14,6 +14,7 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "tests/learner_checks.hpp"
 
 using namespace sb;
 using namespace sb::baselines::disentangail;
@@ -204,13 +205,7 @@ struct DisentangailLearnerTest : ::testing::Test {
   static void SetUpTestSuite() {
     dir = fs::temp_directory_path() / ("sb-dg-" + std::to_string(::getpid()));
     fs::create_directories(dir);
-    bench::DemoRequest r;
-    r.env = "walker";
-    r.policy = "random";
-    r.episodes = 2;
-    r.time_limit = 100;
-    r.quiet = true;
-    bench::record_dataset(r, dir / "random.h5");
+    test::record_random_demos("walker", dir / "random.h5");
     data.expert_demos = data.prior_expert_view = data.prior_agent_view = dir / "random.h5";
   }
   static void TearDownTestSuite() { fs::remove_all(dir); }
@@ -253,37 +248,20 @@ TEST_F(DisentangailLearnerTest, CheckpointRoundTripContinuesIdenticallyInBothLea
     SCOPED_TRACE(learner);
     const nlohmann::json cfg = config(learner);
     EXPECT_EQ(cfg["agent"]["learner"], learner);
-    auto a = bench::make_learner(cfg, data);
-    sim::Env env(bench::make_env_config(cfg, bench::find_method("disentangail").needs));
-    for (int e = 0; e < 2; ++e) bench::collect_episode(*a, env, e);
-    ASSERT_FALSE(a->train(2, {200, 400}).empty());
-    const fs::path ck = dir / (std::string("ck-") + learner);
-    fs::create_directories(ck);
-    a->save(ck);
-    const auto sa = a->train(2, {300, 400});
-    auto b = bench::make_learner(cfg, data);
-    b->load(ck);
-    const auto sb = b->train(2, {300, 400});
-    ASSERT_FALSE(sa.empty());
-    for (const auto& [k, v] : sa) {
-      if (k.find("_ms") == std::string::npos) {  // not the timings
-        EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
-      }
-    }
-    const sim::Observation obs = env.reset(99);
-    a->begin_episode(obs, true);
-    b->begin_episode(obs, true);
-    EXPECT_EQ(a->act(obs, true).motor, b->act(obs, true).motor);
+    test::expect_checkpoint_round_trip(cfg, data, dir / (std::string("ck-") + learner));
   }
 }
 
-TEST(DisentangailConfig, BadValuesAreRejected) {
+TEST_F(DisentangailLearnerTest, ConfigFlagsThePrivilegedLearnerAndRejectsBadValues) {
   const auto& m = bench::find_method("disentangail");
   EXPECT_NE(m.summary.find("privileged state learner"), std::string::npos);
   EXPECT_TRUE(m.needs_prior_data);
   EXPECT_FALSE(m.needs.active_camera);
   nlohmann::json agent = m.defaults()["agent"];
   EXPECT_EQ(agent["learner"], "state");
+  EXPECT_TRUE(m.privileged(agent));  // the report flags the state learner, not the image one
+  EXPECT_FALSE(m.privileged(config("pixels")["agent"]));
+  EXPECT_FALSE(bench::find_method("tpil").privileged(bench::find_method("tpil").defaults()["agent"]));
   EXPECT_NO_THROW(parse_learner_config(agent));
   agent["learner"] = "camera";
   EXPECT_THROW(parse_learner_config(agent), std::invalid_argument);

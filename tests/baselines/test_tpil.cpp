@@ -13,6 +13,7 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "tests/learner_checks.hpp"
 
 namespace {
 
@@ -197,14 +198,8 @@ struct TpilMethodTest : ::testing::Test {
   static void SetUpTestSuite() {
     dir = fs::temp_directory_path() / ("sb-tpil-" + std::to_string(::getpid()));
     fs::create_directories(dir);
-    demos = dir / "random.h5";  // stands in for all three datasets: shapes are what matters here
-    bench::DemoRequest r;
-    r.env = "cheetah";
-    r.policy = "random";
-    r.episodes = 2;
-    r.time_limit = 100;
-    r.quiet = true;
-    bench::record_dataset(r, demos);
+    demos = dir / "random.h5";  // stands in for all three datasets
+    test::record_random_demos("cheetah", demos);
   }
   static void TearDownTestSuite() { fs::remove_all(dir); }
   static agents::DataPaths data() { return {demos, demos, demos}; }
@@ -236,25 +231,5 @@ TEST_F(TpilMethodTest, SmokeRunLogsDiscriminatorAndRewardInRange) {
 
 TEST_F(TpilMethodTest, CheckpointRoundTripContinuesIdentically) {
   const nlohmann::json cfg = bench::resolve_config(bench::find_method("tpil"), "cheetah", "d5a60e-20", 0, "smoke", {});
-  auto a = bench::make_learner(cfg, data());
-  sim::Env env(bench::make_env_config(cfg, bench::find_method("tpil").needs));
-  for (int e = 0; e < 2; ++e) bench::collect_episode(*a, env, e);
-  ASSERT_FALSE(a->train(2, {200, 400}).empty());
-  const fs::path ck = dir / "ck";
-  fs::create_directories(ck);
-  a->save(ck);
-  // The original continues (a new episode, then updates) ...
-  bench::collect_episode(*a, env, 7);
-  const auto sa = a->train(2, {300, 400});
-  // ... and a fresh learner loaded from the checkpoint does exactly the same.
-  auto b = bench::make_learner(cfg, data());
-  b->load(ck);
-  bench::collect_episode(*b, env, 7);
-  const auto sb = b->train(2, {300, 400});
-  ASSERT_FALSE(sa.empty());
-  for (const auto& [k, v] : sa) EXPECT_DOUBLE_EQ(v, sb.at(k)) << k;
-  const sim::Observation obs = env.reset(99);
-  a->begin_episode(obs, true);
-  b->begin_episode(obs, true);
-  EXPECT_EQ(a->act(obs, true).motor, b->act(obs, true).motor);
+  test::expect_checkpoint_round_trip(cfg, data(), dir / "ck");
 }
