@@ -432,14 +432,15 @@ int write_report(const ReportRequest& req) {
   write_final_csv(runs, out);
   write_curves_csv(runs, out);
   write_consistency_csv(runs, out);
-  write_ablation_report(root, out);
-  write_robustness_report(root, out);
+  const int ablation_runs = write_ablation_report(root, out);
+  const int robustness_episodes = write_robustness_report(root, out);
   if (req.figures) {
     write_figures(runs, out);
     write_strips(runs, out);
   }
-  std::printf("report %s: %zu finished runs (%d unfinished or unreadable left out) -> %s\n", req.name.c_str(), runs.size(), skipped,
-              out.c_str());
+  // Ablation cells sit one directory deeper (<variant>/<view>), so they count apart from the others.
+  std::printf("report %s: %zu finished runs, %d ablation runs, %d robustness episodes (%d unfinished or unreadable left out) -> %s\n",
+              req.name.c_str(), runs.size(), ablation_runs, robustness_episodes, skipped, out.c_str());
   return static_cast<int>(runs.size());
 }
 

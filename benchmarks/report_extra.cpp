@@ -122,7 +122,7 @@ int variant_rank(const std::string& label, int order) {
 
 }  // namespace
 
-void write_ablation_report(const fs::path& matrix_dir, const fs::path& out) {
+int write_ablation_report(const fs::path& matrix_dir, const fs::path& out) {
   struct Group {
     std::vector<RunRecord::Eval> last;  // each finished seed's last evaluation
     std::vector<double> err_start, err_final;
@@ -153,7 +153,9 @@ void write_ablation_report(const fs::path& matrix_dir, const fs::path& out) {
             g.env_steps = g.env_steps < 0 ? steps : std::min(g.env_steps, steps);
           }
   std::string csv = "env,method,view,variant,seeds,env_steps,return_mean,return_std,normalized_mean,view_error_start,view_error_final\n";
+  int runs = 0;
   for (const auto& [key, g] : groups) {
+    runs += static_cast<int>(g.last.size());
     const auto& [cheetah_last, env, method, view, order, label] = key;
     const Pooled ret = pool(g.last);
     csv += join_row({env, method, view, label, std::to_string(g.last.size()), std::to_string(g.env_steps), f4(ret.mean), f4(ret.std),
@@ -161,6 +163,7 @@ void write_ablation_report(const fs::path& matrix_dir, const fs::path& out) {
   }
   fs::create_directories(out);
   write_file_atomic(out / "ablation.csv", csv);
+  return runs;
 }
 
 std::vector<CameraTrack> read_robustness_tracks(const fs::path& train_view_dir) {
@@ -179,7 +182,7 @@ std::vector<CameraTrack> read_robustness_tracks(const fs::path& train_view_dir) 
   return tracks;
 }
 
-void write_robustness_report(const fs::path& matrix_dir, const fs::path& out) {
+int write_robustness_report(const fs::path& matrix_dir, const fs::path& out) {
   struct Row {
     std::string env, method, train, test;
     int seed;
@@ -226,6 +229,7 @@ void write_robustness_report(const fs::path& matrix_dir, const fs::path& out) {
     const std::string title = method + " on " + env + ", trained from " + train + ": camera from each test view";
     write_image(out / ("robustness-" + env + "-" + method + "-" + train + ".png"), camera_tracks_figure(title, read_robustness_tracks(dir)));
   }
+  return static_cast<int>(rows.size());
 }
 
 namespace {

@@ -32,13 +32,14 @@ const std::vector<Variant>& paper_ablation_variants();
 // with at least one finished seed: walker before cheetah, the paper's variants in its order, then
 // any others in their --variant order. As in final.csv: each seed's last evaluation, the returns pooled over all their episodes
 // (pool()), normalized_mean = return_mean / the expert's return, view errors the mean over seeds,
-// env_steps the fewest over the seeds, numbers with four decimals.
-void write_ablation_report(const std::filesystem::path& matrix_dir, const std::filesystem::path& out);
+// env_steps the fewest over the seeds, numbers with four decimals. Returns the runs it read.
+int write_ablation_report(const std::filesystem::path& matrix_dir, const std::filesystem::path& out);
 
 // robustness.csv: env, method, train_view, test_view, seed, episode, final_d, final_a, final_e,
 // view_error_start, view_error_final, return (four decimals); sorted by env, method, train view,
 // test view, seed, episode. Also one figure per trained policy: robustness-<env>-<method>-<train view>.png.
-void write_robustness_report(const std::filesystem::path& matrix_dir, const std::filesystem::path& out);
+// Returns the episodes it read.
+int write_robustness_report(const std::filesystem::path& matrix_dir, const std::filesystem::path& out);
 
 // One camera trajectory in (d, a, e), drawn in one colour per group (e.g. per test view).
 struct CameraTrack {
