@@ -159,7 +159,10 @@ std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::
   ec.render = false;  // only the spec is needed here
   const sim::Env probe(ec);
   agents::LearnerContext ctx;
-  ctx.config = config.at("agent");
+  // Keys added to a method after a run was made take their defaults, so older run directories
+  // still load (for eval, strips, robustness); every stored key keeps its value.
+  ctx.config = method.defaults().at("agent");
+  ctx.config.merge_patch(config.at("agent"));
   ctx.env = make_env_spec(probe);
   ctx.data = data;
   ctx.seed = config.at("seed");

@@ -245,6 +245,17 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
   }
 }
 
+// A run directory made before a config key existed still loads: the key takes its default.
+TEST_F(MethodRunTest, ConfigOfAnOlderRunWithoutANewerKeyStillLoads) {
+  nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});
+  cfg["agent"].erase("sensor_init_std");
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  EXPECT_NO_THROW(bench::make_learner(cfg, data));
+  cfg["agent"]["batch_size"] = "eight";  // a stored value still wins over the default, and is checked
+  EXPECT_ANY_THROW(bench::make_learner(cfg, data));
+}
+
 TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
   for (const char* method : {"sensor", "bc"}) {
     SCOPED_TRACE(method);
