@@ -1,4 +1,3 @@
-#include "benchmarks/cli_common.hpp"
 #include "benchmarks/tune.hpp"
 
 #include <algorithm>
@@ -7,6 +6,7 @@
 #include <exception>
 #include <nlopt.hpp>
 
+#include "benchmarks/cli_common.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/csv.hpp"
 

@@ -61,17 +61,15 @@ int pixel_encoder_out_dims(int image_size, int channels, int layers) {
 PixelEncoderImpl::PixelEncoderImpl(int in_channels, int image_size, int channels, int layers) {
   if (layers < 1 || channels < 1) throw std::invalid_argument("pixel encoder needs at least one layer and one channel");
   torch::nn::Sequential seq;
-  int in = in_channels, size = image_size;
+  out_dims = pixel_encoder_out_dims(image_size, channels, layers);
+  if (out_dims == 0) throw std::invalid_argument("pixel encoder: too many layers for the image size");
+  int in = in_channels;
   for (int l = 0; l < layers; ++l) {
-    const int stride = l == 0 ? 2 : 1;
-    seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, channels, 3).stride(stride)));
+    seq->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, channels, 3).stride(l == 0 ? 2 : 1)));
     seq->push_back(torch::nn::ReLU());
     in = channels;
-    size = (size - 3) / stride + 1;
   }
-  if (size < 1) throw std::invalid_argument("pixel encoder: too many layers for the image size");
   convs = register_module("convs", seq);
-  out_dims = pixel_encoder_out_dims(image_size, channels, layers);
 }
 
 torch::Tensor PixelEncoderImpl::forward(const torch::Tensor& x) {

@@ -1,8 +1,6 @@
 // Network pieces the off-policy imitation baselines share: DrQ's pixel encoder and random
 // shift, the frame-stack input conversion, and the WGAN-GP input-gradient penalty their
 // discriminators use. Torch types: include from .cpp files only.
-// Changes after the first commit (signatures unchanged): frames_to_input returns channels-last
-// memory (reshape it, don't view it); drq_init added, and SacCore applies it to its networks.
 #pragma once
 
 #include <torch/torch.h>
@@ -12,7 +10,8 @@
 namespace sb::baselines::common {
 
 // Frame stacks uint8 [B, k, H, W, 3] -> float [B, 3k, H, W] in [-0.5, 0.5] (channels of the
-// oldest frame first), in channels-last memory order. Also takes single frames [B, H, W, 3] (k = 1).
+// oldest frame first), in channels-last memory order (reshape it, do not view it). Also takes
+// single frames [B, H, W, 3] (k = 1).
 torch::Tensor frames_to_input(const torch::Tensor& frames_uint8);
 
 // DrQ random shift: replicate-pad each image by `pad` pixels, then crop back to H x W at an

@@ -10,8 +10,6 @@
 // Conventions follow agents/sac/sac_state.cpp (log-std squashing, target soft update after
 // every critic step, the actor loss's stray critic grads zeroed before the critic's step).
 // Torch types: include from .cpp files only.
-// Changes after the first commit (additions only): n_step_target(), encoded_dims(); the
-// networks get DrQ-v2's orthogonal init (nets.hpp drq_init); alpha_lr defaults to DrQ's 1e-3.
 //
 // Typical use inside a method's Learner:
 //   SacCore core(SacConfig::from_json(ctx.config.at("sac")), {.action_dims = 9, ...}, ctx.seed);
