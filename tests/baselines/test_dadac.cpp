@@ -1,9 +1,12 @@
 // DA-DAC(-AS): the discriminator's reward is recomputed from the current D on every sampled
 // batch, and its loss carries the input-gradient penalty.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "baselines/common/sac_core.hpp"
 #include "baselines/dadac/discriminator.hpp"
+#include "benchmarks/config.hpp"
+#include "tests/learner_checks.hpp"
 
 namespace sb::baselines::dadac {
 namespace {
@@ -106,3 +109,16 @@ TEST(DadacDiscriminator, LossIsBceOfBothHalvesPlusThePenalty) {
 
 }  // namespace
 }  // namespace sb::baselines::dadac
+
+// Both registered variants resume a killed run exactly (active camera and fixed camera).
+TEST(DadacLearner, CheckpointRoundTripContinuesIdentically) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("sb-dadac-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  sb::test::record_random_demos("cheetah", dir / "random.h5");  // stands in for the expert demos
+  for (const char* method : {"dadac-as", "dadac"}) {
+    SCOPED_TRACE(method);
+    const nlohmann::json cfg = sb::bench::resolve_config(sb::bench::find_method(method), "cheetah", "d5a60e-20", 0, "smoke", {});
+    sb::test::expect_checkpoint_round_trip(cfg, {dir / "random.h5", {}, {}}, dir / (std::string("ck-") + method));
+  }
+  std::filesystem::remove_all(dir);
+}
