@@ -57,6 +57,45 @@ TEST(WorldModel, ShapesThroughEveryModule) {
   EXPECT_EQ(two->rssms[1]->img_in->options.in_features(), 30 + 3);  // sensor RSSM: a^c
 }
 
+TEST(WorldModel, TransposedConvAsConvMatchesConvTranspose2d) {
+  namespace F = torch::nn::functional;
+  torch::manual_seed(3);
+  for (const auto& [k, h, channels_last] : std::vector<std::tuple<long, long, bool>>{{5, 1, false}, {5, 5, true}, {6, 13, false}, {6, 30, true}, {4, 7, false}}) {
+    torch::Tensor x = torch::randn({3, 6, h, h});
+    if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+    const torch::Tensor w = torch::randn({6, 4, k, k}, torch::requires_grad()), b = torch::randn({4}, torch::requires_grad());
+    const torch::Tensor x1 = x.clone().requires_grad_(), x2 = x.clone().requires_grad_();
+    const torch::Tensor ref = F::conv_transpose2d(x1, w, F::ConvTranspose2dFuncOptions().bias(b).stride(2));
+    const torch::Tensor got = agents::wm::conv_transpose2d_as_conv(x2, w, b, 2);
+    ASSERT_EQ(got.sizes(), ref.sizes()) << "k " << k << " h " << h;
+    EXPECT_TRUE(torch::allclose(got, ref, 1e-4, 1e-4)) << "k " << k << " h " << h;
+    const torch::Tensor probe = torch::randn_like(ref);
+    const auto g_ref = torch::autograd::grad({(ref * probe).sum()}, {x1, w, b});
+    const auto g_got = torch::autograd::grad({(got * probe).sum()}, {x2, w, b});
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(torch::allclose(g_got[i], g_ref[i], 1e-3, 1e-3)) << "gradient " << i << " k " << k << " h " << h;
+  }
+}
+
+TEST(WorldModel, Bf16ConvStacksGiveNearlyTheFp32Loss) {
+  const torch::Tensor images = torch::randint(0, 256, {2, 6, 64, 64, 3}, torch::kUInt8), actions = torch::rand({2, 6, 9});
+  std::vector<double> losses;
+  for (bool bf16 : {false, true}) {
+    agents::wm::WorldModelConfig c;
+    c.depth = 8;
+    c.embed = 64;
+    c.bf16 = bf16;
+    torch::manual_seed(11);  // same weights, same sampling noise
+    agents::wm::WorldModel model(c);
+    const auto l = model->loss(images, actions);
+    EXPECT_EQ(model->encoder->forward(agents::wm::preprocess(images)).scalar_type(), torch::kFloat);
+    const auto grads = torch::autograd::grad({l.total}, model->decoder->parameters());
+    for (const auto& g : grads) EXPECT_EQ(g.scalar_type(), torch::kFloat);  // fp32 master weights
+    losses.push_back(l.total.item<double>());
+  }
+  EXPECT_NE(losses[0], losses[1]) << "bf16 had no effect";
+  EXPECT_NEAR(losses[1], losses[0], 0.01 * std::abs(losses[0]));
+}
+
 TEST(Objectives, EpsScheduleIsLinearFromPlusToMinusEps0) {
   EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 0, 1000), 0.1);
   EXPECT_DOUBLE_EQ(agents::sensor::eps_schedule(0.1, 500, 1000), 0.0);

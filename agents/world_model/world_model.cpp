@@ -1,5 +1,7 @@
 #include "agents/world_model/world_model.hpp"
 
+#include <ATen/autocast_mode.h>
+
 #include <cmath>
 #include <stdexcept>
 
@@ -7,7 +9,7 @@ namespace sb::agents::wm {
 
 namespace F = torch::nn::functional;
 
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(WorldModelConfig, encoder, depth, embed, deter, stoch, hidden, free_nats, kl_scale, channels_last)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(WorldModelConfig, encoder, depth, embed, deter, stoch, hidden, free_nats, kl_scale, channels_last, bf16)
 
 WorldModelConfig parse_world_model(const nlohmann::json& j) {
   WorldModelConfig c = j.get<WorldModelConfig>();
@@ -26,6 +28,31 @@ torch::Tensor preprocess(const torch::Tensor& images) {
   return images.reshape({-1, h, w, 3}).to(torch::kFloat).mul_(1.0 / 255.0).sub_(0.5).permute({0, 3, 1, 2});
 }
 
+namespace {
+// CPU autocast to bfloat16 for one scope: convs and linears run in bf16 on oneDNN's kernels,
+// their fp32 parameters get fp32 gradients. The weight-cast cache is dropped on exit because
+// the optimiser changes the weights before the next pass.
+class Bf16Autocast {
+ public:
+  explicit Bf16Autocast(bool on) : on_(on) {
+    if (!on_) return;
+    prev_ = at::autocast::is_cpu_enabled();
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::set_cpu_enabled(true);
+  }
+  ~Bf16Autocast() {
+    if (!on_) return;
+    at::autocast::set_cpu_enabled(prev_);
+    if (!prev_) at::autocast::clear_cache();
+  }
+  Bf16Autocast(const Bf16Autocast&) = delete;
+  Bf16Autocast& operator=(const Bf16Autocast&) = delete;
+
+ private:
+  bool on_, prev_ = false;
+};
+}  // namespace
+
 void glorot_init(torch::nn::Module& module) {
   torch::NoGradGuard no_grad;
   for (auto& p : module.named_parameters()) {
@@ -34,7 +61,7 @@ void glorot_init(torch::nn::Module& module) {
   }
 }
 
-ConvEncoderImpl::ConvEncoderImpl(const WorldModelConfig& c) : channels_last(c.channels_last) {
+ConvEncoderImpl::ConvEncoderImpl(const WorldModelConfig& c) : channels_last(c.channels_last), bf16(c.bf16) {
   const int d = c.depth;
   std::vector<int> chans = c.encoder == "paper" ? std::vector<int>{d, 2 * d, 2 * d} : std::vector<int>{d, 2 * d, 4 * d, 8 * d};
   torch::nn::Sequential seq;
@@ -57,12 +84,14 @@ ConvEncoderImpl::ConvEncoderImpl(const WorldModelConfig& c) : channels_last(c.ch
 
 torch::Tensor ConvEncoderImpl::forward(torch::Tensor x) {
   if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+  Bf16Autocast autocast(bf16);
   x = convs->forward(x).flatten(1);
   if (!proj.is_empty()) x = proj->forward(x);
-  return x;
+  return x.to(torch::kFloat);
 }
 
-ConvDecoderImpl::ConvDecoderImpl(const WorldModelConfig& c, int feat_dims) : width(32 * c.depth), channels_last(c.channels_last) {
+ConvDecoderImpl::ConvDecoderImpl(const WorldModelConfig& c, int feat_dims)
+    : width(32 * c.depth), channels_last(c.channels_last), bf16(c.bf16) {
   const int d = c.depth;
   fc = register_module("fc", torch::nn::Linear(feat_dims, width));
   torch::nn::Sequential seq;
@@ -76,10 +105,36 @@ ConvDecoderImpl::ConvDecoderImpl(const WorldModelConfig& c, int feat_dims) : wid
   deconvs = register_module("deconvs", seq);
 }
 
+torch::Tensor conv_transpose2d_as_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, int s) {
+  // Phase (py, px) of the output, y[s q + p] = sum_j x[q - j] W[s j + p], is a plain correlation
+  // with the taps W[s (m - 1 - t) + p] over an input padded by m - 1; all s^2 phases form one
+  // conv with s^2 C_out channels, interleaved back by pixel_shuffle and cropped to (H-1) s + k.
+  const long c_in = weight.size(0), c_out = weight.size(1), k = weight.size(2), m = (k + s - 1) / s;
+  const torch::Tensor w = F::pad(weight, F::PadFuncOptions({0, s * m - k, 0, s * m - k}))
+                              .reshape({c_in, c_out, m, s, m, s})    // [ci, co, jy, py, jx, px]
+                              .permute({1, 3, 5, 0, 2, 4})           // [co, py, px, ci, jy, jx]
+                              .flip({4, 5})
+                              .reshape({c_out * s * s, c_in, m, m});
+  const long h = x.size(2), wd = x.size(3);
+  auto options = F::Conv2dFuncOptions().padding(m - 1);
+  if (bias.defined()) options.bias(bias.repeat_interleave(s * s));  // channel co * s^2 + phase gets bias[co]
+  return F::pixel_shuffle(F::conv2d(x, w, options), s).narrow(2, 0, (h - 1) * s + k).narrow(3, 0, (wd - 1) * s + k);
+}
+
 torch::Tensor ConvDecoderImpl::forward(torch::Tensor feat) {
+  Bf16Autocast autocast(bf16);
   torch::Tensor x = fc->forward(feat).reshape({-1, width, 1, 1});
   if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
-  return deconvs->forward(x).contiguous();
+  // LibTorch 1.13 runs ConvTranspose2d on its slow im2col path; the same layer as a regular
+  // convolution goes through oneDNN. The modules stay ConvTranspose2d (their parameters and
+  // checkpoints are unchanged); only the arithmetic is rerouted.
+  for (std::size_t i = 0; i < deconvs->size(); ++i) {
+    if (auto* deconv = deconvs->ptr(i)->as<torch::nn::ConvTranspose2d>())
+      x = conv_transpose2d_as_conv(x, deconv->weight, deconv->bias, 2);
+    else
+      x = deconvs->ptr(i)->as<torch::nn::ReLU>()->forward(x);
+  }
+  return x.to(torch::kFloat).contiguous();
 }
 
 RssmImpl::RssmImpl(int stoch_, int deter_, int hidden_, int action_dims, int embed_dims) : stoch(stoch_), deter(deter_), hidden(hidden_) {

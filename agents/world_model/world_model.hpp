@@ -19,6 +19,7 @@ struct WorldModelConfig {
   int motor_dims = 6;             // the first action_dims split, used when decoupled
   double free_nats = 3.0, kl_scale = 1.0;
   bool channels_last = false;     // memory format of the conv stacks
+  bool bf16 = false;              // conv stacks under bfloat16 autocast (RSSM and losses stay fp32)
 };
 
 WorldModelConfig parse_world_model(const nlohmann::json& j);
@@ -33,9 +34,13 @@ struct ConvEncoderImpl : torch::nn::Module {
   int out_dims = 0;
   torch::nn::Sequential convs{nullptr};
   torch::nn::Linear proj{nullptr};
-  bool channels_last = false;
+  bool channels_last = false, bf16 = false;
 };
 TORCH_MODULE(ConvEncoder);
+
+// ConvTranspose2d (weight [C_in, C_out, k, k], stride s, no padding) computed as one regular
+// convolution plus pixel_shuffle: the same result, on oneDNN's convolution kernels.
+torch::Tensor conv_transpose2d_as_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, int stride);
 
 struct ConvDecoderImpl : torch::nn::Module {
   ConvDecoderImpl(const WorldModelConfig& c, int feat_dims);
@@ -43,7 +48,7 @@ struct ConvDecoderImpl : torch::nn::Module {
   torch::nn::Linear fc{nullptr};
   torch::nn::Sequential deconvs{nullptr};
   int width = 0;
-  bool channels_last = false;
+  bool channels_last = false, bf16 = false;
 };
 TORCH_MODULE(ConvDecoder);
 
