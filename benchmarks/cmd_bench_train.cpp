@@ -11,6 +11,7 @@
 #include "benchmarks/commands.hpp"
 #include "benchmarks/stats.hpp"
 #include "benchmarks/config.hpp"
+#include "benchmarks/csv.hpp"
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
@@ -25,10 +26,34 @@ using Clock = std::chrono::steady_clock;
 struct BenchTrainOptions {
   std::string method = "sensor", env = "cheetah", view = "d5a60e-20", preset = "paper";
   std::vector<std::string> sets;
+  std::string losses_dir;  // non-empty: write every iteration's scalars to DIR/losses.csv
   int iters = 3, warmup = 1, threads = 1;
   bool json = false;
 };
 
+
+// One row per iteration (warm-up included): the learner's scalars, for side-by-side loss curves
+// of two settings (e.g. fp32 vs bf16) from the same seed and stand-in data.
+void write_losses(const fs::path& dir, const std::vector<agents::Scalars>& history) {
+  fs::create_directories(dir);
+  std::vector<std::string> header{"iteration"};
+  for (const auto& [k, v] : history.front()) header.push_back(k);
+  const fs::path tmp = dir / "losses.csv.tmp";
+  fs::remove(tmp);
+  {
+    CsvWriter csv;
+    csv.open(tmp, header);
+    for (std::size_t i = 0; i < history.size(); ++i) {
+      std::vector<std::string> row{std::to_string(i)};
+      for (std::size_t c = 1; c < header.size(); ++c) {
+        const auto it = history[i].find(header[c]);
+        row.push_back(it == history[i].end() ? "" : fmt(it->second));
+      }
+      csv.row(row);
+    }
+  }
+  fs::rename(tmp, dir / "losses.csv");
+}
 
 void run_bench_train(const BenchTrainOptions& o) {
   const agents::MethodInfo& method = find_method(o.method);
@@ -61,17 +86,20 @@ void run_bench_train(const BenchTrainOptions& o) {
   const agents::TrainProgress progress{1000, config["run"]["env_steps"].get<long>()};
   std::map<std::string, std::vector<double>> parts;
   std::vector<double> totals;
+  std::vector<agents::Scalars> history;
   for (int i = 0; i < o.warmup + o.iters; ++i) {
     const auto t0 = Clock::now();
     const agents::Scalars s = learner->train(1, progress);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     if (s.empty()) throw std::runtime_error("the learner did not train (not enough data?)");
+    history.push_back(s);
     if (i < o.warmup) continue;  // oneDNN primitive creation, allocator growth (deps.md P11)
     totals.push_back(ms);
     for (const auto& [k, v] : s)
       if (k.size() > 3 && k.substr(k.size() - 3) == "_ms") parts[k].push_back(v);
   }
   fs::remove_all(tmp);
+  if (!o.losses_dir.empty()) write_losses(o.losses_dir, history);
   const auto& agent = config["agent"];
   std::printf("%s on %s, preset %s, %d thread(s): %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
               o.env.c_str(), o.preset.c_str(), o.threads, median(totals), o.iters, o.warmup);
@@ -103,6 +131,7 @@ void add_bench_train_command(CLI::App& app) {
   cmd->add_option("--warmup", o->warmup, "untimed iterations first")->capture_default_str()->check(CLI::Range(0, 100));
   cmd->add_option("--threads", o->threads, "compute threads")->capture_default_str()->check(CLI::Range(1, 64));
   cmd->add_flag("--json", o->json, "print one JSON object as the last line");
+  cmd->add_option("--losses", o->losses_dir, "write every iteration's losses and timings to DIR/losses.csv");
   cmd->callback([o] { run_bench_train(*o); });
 }
 

@@ -1,4 +1,5 @@
-// `sensorbench plot`: learning curves (eval.csv return_mean +- return_std) of one or more runs.
+// `sensorbench plot`: learning curves (eval.csv return_mean +- return_std) of one or more runs,
+// or any column of another CSV in each directory (e.g. bench-train's losses.csv).
 #include <memory>
 
 #include "benchmarks/cli_error.hpp"
@@ -13,7 +14,7 @@ namespace {
 
 struct PlotOptions {
   std::vector<std::string> runs, labels;
-  std::string out, title = "learning curve", column = "return_mean";
+  std::string out, title = "learning curve", column = "return_mean", file = "eval.csv", x = "env_step";
   std::vector<double> hlines;
   std::vector<std::string> hline_labels;
 };
@@ -23,19 +24,20 @@ void run_plot(const PlotOptions& o) {
   check_writable(o.out);
   Plot plot;
   plot.title = o.title;
-  plot.xlabel = "env steps";
+  plot.xlabel = o.x == "env_step" ? "env steps" : o.x;
   plot.ylabel = o.column;
   for (std::size_t k = 0; k < o.runs.size(); ++k) {
-    const auto rows = read_csv(std::filesystem::path(o.runs[k]) / "eval.csv");
-    if (rows.empty()) throw UsageError("'" + o.runs[k] + "/eval.csv' is empty");
+    const std::string file = (std::filesystem::path(o.runs[k]) / o.file).string();
+    const auto rows = read_csv(file);
+    if (rows.empty()) throw UsageError("'" + file + "' is empty");
     const auto& h = rows[0];
     const auto col = [&](const std::string& name) {
       const auto it = std::find(h.begin(), h.end(), name);
-      if (it == h.end()) throw UsageError("'" + o.runs[k] + "/eval.csv' has no column '" + name + "'");
+      if (it == h.end()) throw UsageError("'" + file + "' has no column '" + name + "'");
       return static_cast<std::size_t>(it - h.begin());
     };
-    const std::size_t xi = col("env_step"), yi = col(o.column);
-    const bool band = o.column == "return_mean";
+    const std::size_t xi = col(o.x), yi = col(o.column);
+    const bool band = o.column == "return_mean" && std::find(h.begin(), h.end(), "return_std") != h.end();
     const std::size_t si = band ? col("return_std") : 0;
     Series s;
     s.label = o.labels.empty() ? o.runs[k] : o.labels[k];
@@ -68,7 +70,9 @@ void add_plot_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("plot", "Plot learning curves (eval.csv) of one or more run directories");
   cmd->add_option("--runs", o->runs, "run directories")->required();
   cmd->add_option("--labels", o->labels, "legend labels, one per run");
-  cmd->add_option("--column", o->column, "eval.csv column to plot")->capture_default_str();
+  cmd->add_option("--column", o->column, "column to plot")->capture_default_str();
+  cmd->add_option("--file", o->file, "CSV file inside each run directory")->capture_default_str();
+  cmd->add_option("--x", o->x, "column for the x axis")->capture_default_str();
   cmd->add_option("--hline", o->hlines, "dashed reference line(s) at these values");
   cmd->add_option("--hline-label", o->hline_labels, "labels of the reference lines");
   cmd->add_option("--title", o->title, "plot title")->capture_default_str();
