@@ -51,6 +51,14 @@ struct SensorConfig {
   // Initial pre-tanh std of the camera actions, which start zero-mean; 0 = Dreamer's init (std 5,
   // random mean), under which a fresh policy slams the camera to the range limits in a few steps.
   double sensor_init_std = 0.1;
+  // Bound of the camera actions' pre-tanh mean (Dreamer: 5, where tanh's slope is 1e-4, so a
+  // saturated camera head gets no gradient back; 1 keeps the slope above 0.4).
+  double sensor_mean_bound = 5.0;
+  // D's negatives: "imagined" = the policy's imagined (prior) pairs, as Algorithm 1 and V-MAIL;
+  // "replay" = posterior pairs of the agent's own replayed sequences (DAC-style). With imagined
+  // negatives D can separate prior from posterior features instead of agent from expert views,
+  // and the policy then seeks views where the two agree (uninformative images).
+  std::string disc_negatives = "imagined";
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -58,15 +66,18 @@ struct SensorConfig {
     if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
     if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
+    if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
     if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
+    if (disc_negatives != "imagined" && disc_negatives != "replay")
+      throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined or replay");
   }
 };
 
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
-                                   grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill, disc_action)
+                                   grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
+                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives)
 
 SensorConfig parse_sensor_config(const json& j) {
   SensorConfig c = j.get<SensorConfig>();
@@ -74,16 +85,18 @@ SensorConfig parse_sensor_config(const json& j) {
   return c;
 }
 
-// Dreamer's tanh-Normal action head: mean 5 tanh(m/5), std softplus(s + c) + 1e-4, where the
-// offset c gives each dimension its initial std (Dreamer: 5 everywhere).
+// Dreamer's tanh-Normal action head: mean b tanh(m/b), std softplus(s + c) + 1e-4, where the
+// offset c gives each dimension its initial std and b bounds its mean (Dreamer: 5 and 5).
 struct ActionHeadImpl : torch::nn::Module {
   torch::nn::Sequential net{nullptr};
   int dims;
-  torch::Tensor std_offset;  // [dims]; derived from the config, so not part of the checkpoint
+  torch::Tensor std_offset, mean_bound;  // [dims]; derived from the config, so not part of the checkpoint
   ActionHeadImpl(int in, int units, int layers, int dims_) : dims(dims_) {
     net = register_module("net", nn::mlp(in, std::vector<int>(layers, units), 2 * dims, nn::Act::kELU));
     std_offset = torch::full({dims}, std::log(std::exp(5.0) - 1.0));
+    mean_bound = torch::full({dims}, 5.0);
   }
+  void bound_mean(int first, int count, double bound) { mean_bound.narrow(0, first, count).fill_(bound); }
   // Dimensions [first, first + count) start as a zero-mean action with pre-tanh std `init_std`:
   // their output rows are zeroed, so the initial policy leaves them still up to its noise.
   void start_still(int first, int count, double init_std) {
@@ -98,7 +111,7 @@ struct ActionHeadImpl : torch::nn::Module {
   // Reparameterised sample (stochastic) or the mode tanh(mean) (deterministic).
   torch::Tensor forward(const torch::Tensor& x, bool deterministic) {
     auto out = net->forward(x).chunk(2, -1);
-    const torch::Tensor mean = 5.0 * torch::tanh(out[0] / 5.0);
+    const torch::Tensor mean = mean_bound * torch::tanh(out[0] / mean_bound);
     if (deterministic) return torch::tanh(mean);
     const torch::Tensor std = torch::softplus(out[1] + std_offset) + 1e-4;
     return torch::tanh(mean + std * torch::randn_like(std));
@@ -132,6 +145,11 @@ struct PolicyImpl : torch::nn::Module {
     if (!active) return;
     if (separate) pi_c->start_still(0, sensor, init_std);
     else pi->start_still(motor, sensor, init_std);
+  }
+  void bound_camera_mean(double bound) {
+    if (!active) return;
+    if (separate) pi_c->bound_mean(0, sensor, bound);
+    else pi->bound_mean(motor, sensor, bound);
   }
   // Full 9-d action (sensor part zero without active sensing).
   torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
@@ -182,6 +200,7 @@ class SensorAgent final : public Learner {
     disc_ = sensor::Ensemble(cfg_.ensemble[0], model_->feat_dims() + disc_action_dims(), cfg_.disc_units, cfg_.disc_layers);
     wm::glorot_init(*policy_);
     if (cfg_.sensor_init_std > 0) policy_->start_camera_still(cfg_.sensor_init_std);
+    policy_->bound_camera_mean(cfg_.sensor_mean_bound);
     wm::glorot_init(*critic_);
     const double wd = cfg_.weight_decay >= 0 ? cfg_.weight_decay : (ctx.env.env == "cheetah" ? 0.001 : 0.0);
     auto adamw = [&](std::vector<torch::Tensor> params, double lr) {
@@ -336,27 +355,33 @@ class SensorAgent final : public Learner {
     if (expert_.empty()) throw DatasetError("dataset '" + file.string() + "' has no episode of at least seq_len = " + std::to_string(cfg_.seq_len) + " steps");
   }
 
+  struct Batch {
+    torch::Tensor images, actions;
+    std::vector<long> first_pool_rows;  // batch rows drawn from pools[0]
+  };
   // B chunks of L consecutive steps, each from a uniformly chosen episode of `pools`.
-  std::pair<torch::Tensor, torch::Tensor> sample(const std::vector<const std::vector<SeqEpisode>*>& pools) {
+  Batch sample(const std::vector<const std::vector<SeqEpisode>*>& pools) {
     long total = 0;
     for (const auto* p : pools) total += static_cast<long>(p->size());
     std::vector<torch::Tensor> imgs, acts;
+    std::vector<long> first_rows;
     for (int b = 0; b < cfg_.batch_size; ++b) {
       long k = static_cast<long>(rng_.uniform() * total);
       const SeqEpisode* ep = nullptr;
-      for (const auto* p : pools) {
-        if (k < static_cast<long>(p->size())) {
-          ep = &(*p)[k];
+      for (std::size_t i = 0; i < pools.size(); ++i) {
+        if (k < static_cast<long>(pools[i]->size())) {
+          ep = &(*pools[i])[k];
+          if (i == 0) first_rows.push_back(b);
           break;
         }
-        k -= static_cast<long>(p->size());
+        k -= static_cast<long>(pools[i]->size());
       }
       const long len = ep->images.size(0);
       const long start = static_cast<long>(rng_.uniform() * (len - cfg_.seq_len + 1));
       imgs.push_back(ep->images.narrow(0, start, cfg_.seq_len));
       acts.push_back(ep->actions.narrow(0, start, cfg_.seq_len));
     }
-    return {torch::stack(imgs), torch::stack(acts)};
+    return {torch::stack(imgs), torch::stack(acts), first_rows};
   }
 
   void clip_and_step(torch::optim::Optimizer& opt, const std::vector<torch::Tensor>& params) {
@@ -398,14 +423,26 @@ class SensorAgent final : public Learner {
     return torch::cat({im.feat.narrow(0, 0, H), im.act.narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
   }
 
-  // Expert posterior (s_t, a^z taken after s_t), without gradients.
+  // Posterior (s_t, a_{t+1}) pairs of filtered sequences (a_{t+1} is the action taken after s_t), detached.
+  torch::Tensor posterior_pairs(const torch::Tensor& post_feat, const torch::Tensor& actions) const {
+    const long T = post_feat.size(1);
+    return torch::cat({post_feat.narrow(1, 0, T - 1), actions.narrow(1, 1, T - 1).narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1).detach();
+  }
+
+  // Expert posterior pairs, without gradients.
   torch::Tensor expert_pairs() {
     torch::NoGradGuard no_grad;
-    const auto [e_images, e_actions] = sample({&expert_});
-    const long B = e_images.size(0), T = e_images.size(1);
-    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(e_images)).reshape({B, T, -1});
-    const torch::Tensor feat_e = model_->observe(embed, e_actions).post_feat;
-    return torch::cat({feat_e.narrow(1, 0, T - 1), e_actions.narrow(1, 1, T - 1).narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
+    const Batch e = sample({&expert_});
+    const long B = e.images.size(0), T = e.images.size(1);
+    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(e.images)).reshape({B, T, -1});
+    return posterior_pairs(model_->observe(embed, e.actions).post_feat, e.actions);
+  }
+
+  // The agent rows of the world-model batch as posterior pairs (empty when it drew none).
+  torch::Tensor replay_pairs(const Batch& batch, const wm::WorldModelImpl::Loss& wl) const {
+    if (batch.first_pool_rows.empty()) return {};
+    const torch::Tensor rows = torch::tensor(batch.first_pool_rows, torch::kLong);
+    return posterior_pairs(wl.observed.post_feat.index_select(0, rows), batch.actions.index_select(0, rows));
   }
 
   struct DiscLoss {
@@ -450,8 +487,8 @@ class SensorAgent final : public Learner {
     Scalars out;
     // 1. World model on B_E u B_pi.
     auto t0 = Clock::now();
-    const auto [images, actions] = sample({&agent_, &expert_});
-    const wm::WorldModelImpl::Loss wl = model_->loss(images, actions);
+    const Batch batch = sample({&agent_, &expert_});
+    const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
     const auto model_params = model_->parameters();
     set_grads(wl.total, model_params, false);
     clip_and_step(*model_opt_, model_params);
@@ -465,18 +502,28 @@ class SensorAgent final : public Learner {
     const Imagined im = imagine(wl.observed.flat_post);
     const double imagine_ms = ms_since(t0);
 
-    // 3. Discriminators: the selected heads only.
+    // 3. Discriminators: the selected heads only. d_imagined and d_replay are D's mean output on
+    // the imagined pairs and on the agent's replayed posterior pairs, whichever D trains on: a
+    // gap between them means D tells prior from posterior features, not agent from expert.
     t0 = Clock::now();
     const std::vector<long> heads = sensor::select_heads(cfg_.ensemble[0], cfg_.ensemble[1], rng_);
-    const DiscLoss dl = discriminator_loss(policy_pairs(im).detach(), expert_pairs(), heads);
-    const auto d_params = disc_params(heads);
-    set_grads(dl.total, d_params, false);
-    for (long h : heads) clip_and_step(*disc_opts_[h], disc_->head_parameters(h));
+    const torch::Tensor imagined_in = policy_pairs(im).detach(), replay_in = replay_pairs(batch, wl);
+    const bool replay_negatives = cfg_.disc_negatives == "replay";
+    if (!replay_negatives || replay_in.defined()) {  // a batch without agent rows (rare) skips the replay D step
+      const DiscLoss dl = discriminator_loss(replay_negatives ? replay_in : imagined_in, expert_pairs(), heads);
+      const auto d_params = disc_params(heads);
+      set_grads(dl.total, d_params, false);
+      for (long h : heads) clip_and_step(*disc_opts_[h], disc_->head_parameters(h));
+      out["d_loss"] = dl.bce.item<double>();
+      out["gp"] = dl.gp.item<double>();
+      out["d_expert"] = torch::sigmoid(dl.expert_logits).mean().item<double>();
+    }
     out["discriminator_ms"] = ms_since(t0);
-    out["d_loss"] = dl.bce.item<double>();
-    out["gp"] = dl.gp.item<double>();
-    out["d_expert"] = torch::sigmoid(dl.expert_logits).mean().item<double>();
-    out["d_policy"] = torch::sigmoid(dl.policy_logits).mean().item<double>();
+    {
+      torch::NoGradGuard no_grad;
+      out["d_imagined"] = torch::sigmoid(disc_->logits(imagined_in, heads)).mean().item<double>();
+      if (replay_in.defined()) out["d_replay"] = torch::sigmoid(disc_->logits(replay_in, heads)).mean().item<double>();
+    }
 
     // 4. Critic and actors on the eps-reward of all N1 (updated) heads.
     t0 = Clock::now();
@@ -503,8 +550,8 @@ class SensorAgent final : public Learner {
   // For the gradient-ownership test: every loss of one iteration from the same parameters,
   // and for each, which parameter groups receive a non-zero gradient from it.
   std::map<std::string, std::map<std::string, bool>> gradient_reach() {
-    const auto [images, actions] = sample({&agent_, &expert_});
-    const wm::WorldModelImpl::Loss wl = model_->loss(images, actions);
+    const Batch batch = sample({&agent_, &expert_});
+    const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
     const Imagined im = imagine(wl.observed.flat_post);
     std::vector<long> all(cfg_.ensemble[0]);
     for (int i = 0; i < cfg_.ensemble[0]; ++i) all[i] = i;
