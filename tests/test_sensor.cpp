@@ -76,8 +76,10 @@ TEST(WorldModel, TransposedConvAsConvMatchesConvTranspose2d) {
   }
 }
 
-TEST(WorldModel, Bf16ConvStacksGiveNearlyTheFp32Loss) {
+TEST(WorldModel, Bf16ConvStacksGiveNearlyTheFp32Outputs) {
   const torch::Tensor images = torch::randint(0, 256, {2, 6, 64, 64, 3}, torch::kUInt8), actions = torch::rand({2, 6, 9});
+  const torch::Tensor feat = torch::randn({4, 230});
+  std::vector<torch::Tensor> embeds, recons;
   std::vector<double> losses;
   for (bool bf16 : {false, true}) {
     agents::wm::WorldModelConfig c;
@@ -87,13 +89,20 @@ TEST(WorldModel, Bf16ConvStacksGiveNearlyTheFp32Loss) {
     torch::manual_seed(11);  // same weights, same sampling noise
     agents::wm::WorldModel model(c);
     const auto l = model->loss(images, actions);
-    EXPECT_EQ(model->encoder->forward(agents::wm::preprocess(images)).scalar_type(), torch::kFloat);
-    const auto grads = torch::autograd::grad({l.total}, model->decoder->parameters());
-    for (const auto& g : grads) EXPECT_EQ(g.scalar_type(), torch::kFloat);  // fp32 master weights
     losses.push_back(l.total.item<double>());
+    embeds.push_back(model->encoder->forward(agents::wm::preprocess(images)));
+    recons.push_back(model->decoder->forward(feat));
+    EXPECT_EQ(embeds.back().scalar_type(), torch::kFloat);
+    EXPECT_EQ(recons.back().scalar_type(), torch::kFloat);
+    for (const auto& g : torch::autograd::grad({l.total}, model->decoder->parameters())) EXPECT_EQ(g.scalar_type(), torch::kFloat);
   }
-  EXPECT_NE(losses[0], losses[1]) << "bf16 had no effect";
-  EXPECT_NEAR(losses[1], losses[0], 0.01 * std::abs(losses[0]));
+  // bf16 has 8 mantissa bits: outputs differ (so it is in effect) but by a few parts per thousand.
+  for (const auto* pair : {&embeds, &recons}) {
+    const double scale = (*pair)[0].abs().max().item<double>(), diff = ((*pair)[1] - (*pair)[0]).abs().max().item<double>();
+    EXPECT_GT(diff, 0.0) << "bf16 had no effect";
+    EXPECT_LT(diff, 0.05 * scale);
+  }
+  EXPECT_NEAR(losses[1], losses[0], 0.001 * std::abs(losses[0]));
 }
 
 TEST(Objectives, EpsScheduleIsLinearFromPlusToMinusEps0) {
