@@ -284,6 +284,13 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
     ASSERT_EQ(rows.size(), 4u);
     for (std::size_t r = 1; r < rows.size(); ++r) EXPECT_TRUE(std::isfinite(std::stod(rows[r][2])));
     EXPECT_EQ(bench::read_json_file(req.dir / "status.json")["state"], "finished");
+    if (m.name == "sensor" || m.name == "vmail") {  // the camera-gradient probe: active cameras only
+      const auto train = bench::read_csv(req.dir / "train.csv");
+      ASSERT_GE(train.size(), 2u);
+      const auto col = std::find(train[0].begin(), train[0].end(), "cam_grad_reward_a");
+      ASSERT_EQ(col != train[0].end(), m.name == "sensor");
+      if (col != train[0].end()) EXPECT_TRUE(std::isfinite(std::stod(train.back()[col - train[0].begin()])));
+    }
     // The exported policy evaluates.
     auto learner = bench::make_learner(req.config, {});
     learner->import_policy(req.dir / "policy.pt");

@@ -265,6 +265,8 @@ class SensorAgent final : public Learner {
     Scalars sum;
     for (int u = 0; u < updates; ++u)
       for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
+    if (cfg_.active_sensing)
+      for (const auto& [k, v] : camera_gradient_probe(progress)) sum[k] = v;
     return sum;
   }
 
@@ -399,7 +401,8 @@ class SensorAgent final : public Learner {
   }
 
   struct Imagined {
-    torch::Tensor feat, act;  // [H+1, N, F], [H, N, 9]
+    torch::Tensor feat, act;        // [H+1, N, F], [H, N, 9]
+    torch::Tensor first_action;     // act[0] as the model consumed it (for gradient probes)
   };
 
   // H steps of the current policies through the prior, from detached start states.
@@ -412,7 +415,7 @@ class SensorAgent final : public Learner {
       s = model_->img_step(s, a);
       feats.push_back(s.feat());
     }
-    return {torch::stack(feats), torch::stack(acts)};
+    return {torch::stack(feats), torch::stack(acts), acts.front()};
   }
 
   // D inputs: (s_t, a^z_t) pairs.
@@ -474,6 +477,33 @@ class SensorAgent final : public Learner {
     const torch::Tensor v_pred = critic_->forward(im.feat.narrow(0, 0, H).detach()).squeeze(-1);
     l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
     return l;
+  }
+
+  // What the camera policy climbs: the mean gradient of the actor's objective (the imagined
+  // K-step return) with respect to the first imagined camera action, split into the part from
+  // the log-rewards and the part from the critic's bootstrap (returns are linear in both).
+  // Positive = the objective rises when that camera coordinate's action grows. Once per
+  // train() call, on a fresh batch, no parameter changes.
+  Scalars camera_gradient_probe(const TrainProgress& progress) {
+    const Batch batch = sample({&agent_, &expert_});
+    const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
+    const Imagined im = imagine(wl.observed.flat_post);
+    const long H = im.act.size(0);
+    const torch::Tensor head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, -1});
+    const torch::Tensor r = sensor::eps_reward(head_probs, sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps), cfg_.min_reward);
+    const torch::Tensor reward = cfg_.reward == "log" ? r.log() : r;
+    const torch::Tensor values = critic_->forward(im.feat).squeeze(-1);
+    const torch::Tensor from_reward = sensor::k_step_returns(reward, torch::zeros_like(values), cfg_.gamma, cfg_.return_k, false).mean();
+    const torch::Tensor from_value = cfg_.bootstrap ? sensor::k_step_returns(torch::zeros_like(reward), values, cfg_.gamma, cfg_.return_k, true).mean()
+                                                    : torch::zeros({}, torch::requires_grad());
+    Scalars out;
+    const char* names[] = {"d", "a", "e"};
+    for (const auto& [part, objective] : {std::pair<std::string, torch::Tensor>{"reward", from_reward}, {"value", from_value}}) {
+      const auto g = torch::autograd::grad({objective}, {im.first_action}, {}, /*retain_graph=*/true, false, /*allow_unused=*/true)[0];
+      for (int i = 0; i < 3; ++i)
+        out["cam_grad_" + part + "_" + names[i]] = g.defined() ? g.narrow(-1, 6 + i, 1).mean().item<double>() * g.size(0) : 0.0;
+    }
+    return out;
   }
 
   std::vector<torch::Tensor> disc_params(const std::vector<long>& heads) const {
