@@ -55,9 +55,9 @@ struct SensorConfig {
   // saturated camera head gets no gradient back; 1 keeps the slope above 0.4).
   double sensor_mean_bound = 5.0;
   // D's negatives: "imagined" = the policy's imagined (prior) pairs, as Algorithm 1 and V-MAIL;
-  // "replay" = posterior pairs of the agent's own replayed sequences (DAC-style). With imagined
-  // negatives D can separate prior from posterior features instead of agent from expert views,
-  // and the policy then seeks views where the two agree (uninformative images).
+  // "replay" = posterior pairs of the agent's own replayed sequences (DAC-style); "both" = the
+  // two together. A D trained on replay alone calls the imagined pairs expert-like (they lie off
+  // the posterior distribution), so the policy can climb D in imagination only.
   std::string disc_negatives = "imagined";
 
   void validate() const {
@@ -69,8 +69,8 @@ struct SensorConfig {
     if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
     if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
-    if (disc_negatives != "imagined" && disc_negatives != "replay")
-      throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined or replay");
+    if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
+      throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
   }
 };
 
@@ -538,9 +538,12 @@ class SensorAgent final : public Learner {
     t0 = Clock::now();
     const std::vector<long> heads = sensor::select_heads(cfg_.ensemble[0], cfg_.ensemble[1], rng_);
     const torch::Tensor imagined_in = policy_pairs(im).detach(), replay_in = replay_pairs(batch, wl);
-    const bool replay_negatives = cfg_.disc_negatives == "replay";
-    if (!replay_negatives || replay_in.defined()) {  // a batch without agent rows (rare) skips the replay D step
-      const DiscLoss dl = discriminator_loss(replay_negatives ? replay_in : imagined_in, expert_pairs(), heads);
+    const bool needs_replay = cfg_.disc_negatives != "imagined";
+    if (!needs_replay || replay_in.defined()) {  // a batch without agent rows (rare) skips a D step that needs them
+      const torch::Tensor negatives = cfg_.disc_negatives == "imagined" ? imagined_in
+                                      : cfg_.disc_negatives == "replay" ? replay_in
+                                                                        : torch::cat({imagined_in, replay_in});
+      const DiscLoss dl = discriminator_loss(negatives, expert_pairs(), heads);
       const auto d_params = disc_params(heads);
       set_grads(dl.total, d_params, false);
       for (long h : heads) clip_and_step(*disc_opts_[h], disc_->head_parameters(h));
