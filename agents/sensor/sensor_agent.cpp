@@ -464,15 +464,16 @@ class SensorAgent final : public Learner {
 
   struct ActorCriticLoss {
     torch::Tensor actor, critic, reward, head_probs;
+    torch::Tensor return_reward, values;  // the transformed reward the return sums ([H, N]) and V ([H+1, N])
   };
   ActorCriticLoss actor_critic_loss(const Imagined& im, double eps) {
     const long H = im.act.size(0), N = im.feat.size(1);
     ActorCriticLoss l;
     l.head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, N});
     l.reward = sensor::eps_reward(l.head_probs, eps, cfg_.min_reward);
-    const torch::Tensor reward = cfg_.reward == "log" ? l.reward.log() : l.reward;
-    const torch::Tensor values = critic_->forward(im.feat).squeeze(-1);  // [H+1, N]
-    const torch::Tensor returns = sensor::k_step_returns(reward, values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
+    l.return_reward = cfg_.reward == "log" ? l.reward.log() : l.reward;
+    l.values = critic_->forward(im.feat).squeeze(-1);  // [H+1, N]
+    const torch::Tensor returns = sensor::k_step_returns(l.return_reward, l.values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
     l.actor = -returns.mean();
     const torch::Tensor v_pred = critic_->forward(im.feat.narrow(0, 0, H).detach()).squeeze(-1);
     l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
@@ -488,14 +489,12 @@ class SensorAgent final : public Learner {
     const Batch batch = sample({&agent_, &expert_});
     const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
     const Imagined im = imagine(wl.observed.flat_post);
-    const long H = im.act.size(0);
-    const torch::Tensor head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, -1});
-    const torch::Tensor r = sensor::eps_reward(head_probs, sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps), cfg_.min_reward);
-    const torch::Tensor reward = cfg_.reward == "log" ? r.log() : r;
-    const torch::Tensor values = critic_->forward(im.feat).squeeze(-1);
-    const torch::Tensor from_reward = sensor::k_step_returns(reward, torch::zeros_like(values), cfg_.gamma, cfg_.return_k, false).mean();
-    const torch::Tensor from_value = cfg_.bootstrap ? sensor::k_step_returns(torch::zeros_like(reward), values, cfg_.gamma, cfg_.return_k, true).mean()
-                                                    : torch::zeros({}, torch::requires_grad());
+    const ActorCriticLoss l = actor_critic_loss(im, sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps));
+    const torch::Tensor from_reward =
+        sensor::k_step_returns(l.return_reward, torch::zeros_like(l.values), cfg_.gamma, cfg_.return_k, false).mean();
+    const torch::Tensor from_value =
+        cfg_.bootstrap ? sensor::k_step_returns(torch::zeros_like(l.return_reward), l.values, cfg_.gamma, cfg_.return_k, true).mean()
+                       : torch::zeros({}, torch::requires_grad());
     Scalars out;
     const char* names[] = {"d", "a", "e"};
     for (const auto& [part, objective] : {std::pair<std::string, torch::Tensor>{"reward", from_reward}, {"value", from_value}}) {
