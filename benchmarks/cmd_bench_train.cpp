@@ -12,6 +12,7 @@
 #include "benchmarks/stats.hpp"
 #include "benchmarks/config.hpp"
 #include "benchmarks/csv.hpp"
+#include "benchmarks/report_extra.hpp"
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
@@ -35,24 +36,21 @@ struct BenchTrainOptions {
 // One row per iteration (warm-up included): the learner's scalars, for side-by-side loss curves
 // of two settings (e.g. fp32 vs bf16) from the same seed and stand-in data.
 void write_losses(const fs::path& dir, const std::vector<agents::Scalars>& history) {
-  fs::create_directories(dir);
   std::vector<std::string> header{"iteration"};
   for (const auto& [k, v] : history.front()) header.push_back(k);
-  const fs::path tmp = dir / "losses.csv.tmp";
-  fs::remove(tmp);
-  {
-    CsvWriter csv;
-    csv.open(tmp, header);
-    for (std::size_t i = 0; i < history.size(); ++i) {
-      std::vector<std::string> row{std::to_string(i)};
-      for (std::size_t c = 1; c < header.size(); ++c) {
-        const auto it = history[i].find(header[c]);
-        row.push_back(it == history[i].end() ? "" : fmt(it->second));
-      }
-      csv.row(row);
+  std::string csv;
+  for (std::size_t c = 0; c < header.size(); ++c) csv.append(c ? "," : "").append(header[c]);
+  csv += "\n";
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    csv += std::to_string(i);
+    for (std::size_t c = 1; c < header.size(); ++c) {
+      const auto it = history[i].find(header[c]);
+      csv.append(",");
+      if (it != history[i].end()) csv.append(fmt(it->second));
     }
+    csv += "\n";
   }
-  fs::rename(tmp, dir / "losses.csv");
+  write_file_atomic(dir / "losses.csv", csv);
 }
 
 void run_bench_train(const BenchTrainOptions& o) {

@@ -45,17 +45,6 @@ std::string f4(double v) {
   return buf;
 }
 
-void write_text_atomic(const fs::path& file, const std::string& text) {
-  fs::create_directories(file.parent_path());
-  const fs::path tmp = file.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    if (!out) throw UsageError("cannot write '" + tmp.string() + "'");
-  }
-  fs::rename(tmp, file);
-}
-
 int method_rank(const std::string& m) {
   const auto& order = paper_methods();
   const auto it = std::find(order.begin(), order.end(), m);
@@ -171,7 +160,7 @@ void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
       << ',' << f4(expert) << ',' << f.ret.episodes << ',' << f4(f.d) << ',' << f4(f.a) << ',' << f4(f.e) << ',' << (g[0]->privileged ? 1 : 0)
       << '\n';
   }
-  write_text_atomic(out / "final.csv", s.str());
+  write_file_atomic(out / "final.csv", s.str());
 }
 
 void write_curves_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
@@ -181,7 +170,7 @@ void write_curves_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
     for (const auto& p : curve_of(g))
       s << g[0]->env << ',' << g[0]->method << ',' << g[0]->view << ',' << p.step << ',' << p.seeds << ',' << f4(p.ret.mean) << ','
         << f4(p.ret.std) << ',' << f4(p.err_final) << '\n';
-  write_text_atomic(out / "curves.csv", s.str());
+  write_file_atomic(out / "curves.csv", s.str());
 }
 
 // The paper's Table 1 (results/paper/table1.csv): view label -> method -> (mean, std).
@@ -224,7 +213,7 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
         << f4(ours["sensor"] - p("SENSOR").first) << ',' << f4(ours["vmail"] - p("V-MAIL").first) << '\n';
     }
   }
-  write_text_atomic(out / "consistency.csv", s.str());
+  write_file_atomic(out / "consistency.csv", s.str());
 }
 
 // Learning curves per env and view (mean +- pooled std), the expert and BC as dashed lines;
