@@ -300,6 +300,37 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
   }
 }
 
+// agent.disc_negatives: D trains on imagined pairs (Algorithm 1), replayed posterior pairs, or
+// both concatenated; each path runs, logs D's output on both kinds, and a bad value is refused.
+TEST_F(MethodRunTest, DiscriminatorNegativesSwitchRunsEachSource) {
+  for (const char* negatives : {"replay", "both"}) {
+    SCOPED_TRACE(negatives);
+    bench::RunRequest req;
+    req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke",
+                                       {std::string("agent.disc_negatives=") + negatives});
+    req.dir = dir / (std::string("negatives-") + negatives);
+    req.quiet = true;
+    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
+    bench::run_training(req);
+    const auto train = bench::read_csv(req.dir / "train.csv");
+    ASSERT_GE(train.size(), 2u);
+    for (const char* key : {"d_loss", "d_expert", "d_imagined", "d_replay"}) {
+      const auto col = std::find(train[0].begin(), train[0].end(), key);
+      ASSERT_NE(col, train[0].end()) << key;
+      const double v = std::stod(train.back()[col - train[0].begin()]);
+      EXPECT_TRUE(std::isfinite(v)) << key;
+      if (std::string(key) != "d_loss") {
+        EXPECT_TRUE(v > 0 && v < 1) << key;
+      }
+    }
+  }
+  nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});
+  cfg["agent"]["disc_negatives"] = "posterior";
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  EXPECT_THROW(bench::make_learner(cfg, data), std::exception);
+}
+
 // A run directory made before a config key existed still loads: the key takes its default.
 TEST_F(MethodRunTest, ConfigOfAnOlderRunWithoutANewerKeyStillLoads) {
   nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});
