@@ -154,12 +154,17 @@ json load_preset(const std::string& name_or_path) {
   return preset;
 }
 
-json resolve_config(const agents::MethodInfo& method, const std::string& env, const std::string& view, std::uint64_t seed,
-                    const std::string& preset_name, const std::vector<std::string>& sets) {
+json default_config(const agents::MethodInfo& method) {
   json cfg = harness_defaults();
   const json method_defaults = method.defaults();
   cfg["agent"] = method_defaults.value("agent", json::object());
   if (method_defaults.contains("run")) overlay(cfg["run"], method_defaults["run"], "run");
+  return cfg;
+}
+
+json resolve_config(const agents::MethodInfo& method, const std::string& env, const std::string& view, std::uint64_t seed,
+                    const std::string& preset_name, const std::vector<std::string>& sets) {
+  json cfg = default_config(method);
   const json preset = load_preset(preset_name);
   if (preset.contains("run")) overlay(cfg["run"], preset["run"], "run");
   if (preset.contains("sim")) overlay(cfg["sim"], preset["sim"], "sim");

@@ -14,6 +14,9 @@ namespace sb::bench {
 // The harness's own sections: "run" (the loop schedule) and "sim" (environment settings).
 nlohmann::json harness_defaults();
 
+// A method's config before any preset or --set: the harness defaults with the method's own.
+nlohmann::json default_config(const agents::MethodInfo& method);
+
 // Overlays `over` onto `base`; throws UsageError naming the key path ("agent.eps0") of an
 // unknown key or a value of the wrong type.
 void overlay(nlohmann::json& base, const nlohmann::json& over, const std::string& path = "");

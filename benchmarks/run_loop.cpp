@@ -111,6 +111,23 @@ json comparable(json cfg) {
   return cfg;
 }
 
+// The key paths in which `current` differs from a stored run's config. A key added to the code
+// after the run was made is absent from its stored config, and the run behaved as the key's
+// default does (new keys default to the old behaviour), so an added key at its default is no
+// change; at any other value it is.
+std::vector<std::string> config_changes(const json& stored, const json& current, const json& defaults) {
+  std::vector<std::string> changes;
+  for (const json& op : json::diff(comparable(stored), comparable(current))) {
+    const std::string path = op.value("path", std::string("?"));
+    if (op.value("op", std::string()) == "add") {
+      const json::json_pointer ptr(path);
+      if (defaults.contains(ptr) && defaults.at(ptr) == op["value"]) continue;
+    }
+    changes.push_back(path);
+  }
+  return changes;
+}
+
 }  // namespace
 
 std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode) { return mix(mix(run_seed) ^ static_cast<std::uint64_t>(episode)); }
@@ -248,10 +265,8 @@ void run_training(const RunRequest& req) {
   if (existing) {
     json stored = read_json_file(config_file);
     json stored_resolved = stored.value("resolved", json::object());
-    if (comparable(stored_resolved) != comparable(config)) {
-      const json diff = json::diff(comparable(stored_resolved), comparable(config));
-      throw UsageError("--resume with a different config than the stored run's (" + (diff.empty() ? std::string("?") : diff[0].value("path", std::string("?"))) + ")");
-    }
+    const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(find_method(config["method"])));
+    if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
   }
   fs::create_directories(dir);
   agents::set_compute_threads(config["run"]["threads"]);

@@ -134,6 +134,14 @@ TEST(RunLoop, TrivialLearnerOnSmoke) {
   // ...but a different config is refused.
   req.config["agent"]["scale"] = 0.5;
   EXPECT_NE(error_of([&] { run_training(req); }).find("different config"), std::string::npos);
+  // A run made before a key existed (absent from its stored config) resumes with the key at its
+  // default, and is refused with the key at any other value.
+  json older = read_json_file(dir / "config.json");
+  older["resolved"]["agent"].erase("scale");
+  write_json_file(dir / "config.json", older);
+  EXPECT_NE(error_of([&] { run_training(req); }).find("agent/scale"), std::string::npos);
+  req.config["agent"]["scale"] = default_config(find_method("trivial"))["agent"]["scale"];
+  EXPECT_NO_THROW(run_training(req));
   fs::remove_all(dir);
 }
 
