@@ -88,11 +88,14 @@ void run_bench_train(const BenchTrainOptions& o) {
   for (int i = 0; i < o.warmup + o.iters; ++i) {
     const auto t0 = Clock::now();
     const agents::Scalars s = learner->train(1, progress);
+    // Once-per-call logging (a learner's `diagnostics_ms`, e.g. SENSOR's camera-gradient probe)
+    // is not part of an update: a run amortises it over run.updates_per_train updates, a
+    // one-update call here would count it in full.
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     if (s.empty()) throw std::runtime_error("the learner did not train (not enough data?)");
     history.push_back(s);
     if (i < o.warmup) continue;  // oneDNN primitive creation, allocator growth (deps.md P11)
-    totals.push_back(ms);
+    totals.push_back(ms - (s.count("diagnostics_ms") ? s.at("diagnostics_ms") : 0.0));
     for (const auto& [k, v] : s)
       if (k.size() > 3 && k.substr(k.size() - 3) == "_ms") parts[k].push_back(v);
   }

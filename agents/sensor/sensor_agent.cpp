@@ -265,8 +265,11 @@ class SensorAgent final : public Learner {
     Scalars sum;
     for (int u = 0; u < updates; ++u)
       for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
-    if (cfg_.active_sensing)
+    if (cfg_.active_sensing) {
+      const auto t0 = Clock::now();
       for (const auto& [k, v] : camera_gradient_probe(progress)) sum[k] = v;
+      sum["diagnostics_ms"] = ms_since(t0);  // logging, not training: bench-train leaves it out
+    }
     return sum;
   }
 
