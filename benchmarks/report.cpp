@@ -28,6 +28,15 @@ using json = nlohmann::json;
 
 namespace {
 
+// A method keeps its colour in every figure (its place among the registered methods), and the
+// expert's dashed lines are near-black, apart from every method's.
+const cv::Scalar kExpertColour(20, 20, 20);
+cv::Scalar method_colour(const std::string& method) {
+  const auto& all = methods();
+  const auto it = std::find_if(all.begin(), all.end(), [&](const agents::MethodInfo& m) { return m.name == method; });
+  return palette(static_cast<int>(it - all.begin()));
+}
+
 // A method that is no longer registered is not flagged (its rows still show).
 bool is_privileged(const std::string& method, const json& agent) {
   for (const auto& m : methods())
@@ -226,13 +235,12 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
     Plot ret{env + " from " + view_label(view) + " (" + view + ")", "env steps", "return", {}};
     Plot err{env + " from " + view_label(view) + ": camera error at episode end", "env steps", "view error (0 = expert view)", {}};
     double x_max = 0;
-    int colour = 0;
     for (const auto& g : groups) {
       const auto curve = curve_of(g);
       Series s, e;
-      s.label = g[0]->method + (g.size() > 1 ? " (" + std::to_string(g.size()) + " seeds)" : "");
+      s.label = g[0]->method + (g[0]->privileged ? " (privileged state)" : "") + (g.size() > 1 ? " (" + std::to_string(g.size()) + " seeds)" : "");
       e.label = s.label;
-      s.colour = e.colour = palette(colour++);
+      s.colour = e.colour = method_colour(g[0]->method);
       for (const auto& p : curve) {
         s.x.push_back(static_cast<double>(p.step)), s.y.push_back(p.ret.mean), s.band.push_back(p.ret.std);
         e.x.push_back(static_cast<double>(p.step)), e.y.push_back(p.err_final);
@@ -251,9 +259,9 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
       s.colour = colour;
       plot.series.push_back(s);
     };
-    hline(ret, "expert", expert_return(env), cv::Scalar(90, 90, 90));
+    hline(ret, "expert", expert_return(env), kExpertColour);
     for (const auto& g : groups)
-      if (g[0]->method == "bc") hline(ret, "BC (final)", final_of(g).ret.mean, cv::Scalar(40, 40, 200));
+      if (g[0]->method == "bc") hline(ret, "BC (final)", final_of(g).ret.mean, method_colour("bc"));
     write_image(out / ("curves-" + env + "-" + view + ".png"), ret.render());
     write_image(out / ("view-error-" + env + "-" + view + ".png"), err.render());
 
@@ -263,14 +271,13 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
     const double expert_coord[] = {sim::kExpertView.d, sim::kExpertView.a, sim::kExpertView.e};
     for (int k = 0; k < 3; ++k) {
       Plot cam{env + " from " + view + ": camera " + coords[k], "agent step", coords[k], {}};
-      int c = 0;
       double t_max = 0;
       for (const auto& g : groups) {
         const fs::path file = g[0]->dir / "camera.csv";
         const long last = g[0]->evals.back().env_step;
         Series s;
         s.label = g[0]->method;
-        s.colour = palette(c++);
+        s.colour = method_colour(g[0]->method);
         if (fs::exists(file)) {
           const auto rows = read_csv(file);  // env_step, episode, t, d, a, e
           for (std::size_t i = 1; i < rows.size(); ++i)
@@ -287,7 +294,7 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
       ex.x = {0, t_max};
       ex.y = {expert_coord[k], expert_coord[k]};
       ex.dashed = true;
-      ex.colour = cv::Scalar(90, 90, 90);
+      ex.colour = kExpertColour;
       cam.series.push_back(ex);
       panels.push_back(cam.render(480, 360));
     }
