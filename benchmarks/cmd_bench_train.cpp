@@ -12,7 +12,6 @@
 #include "benchmarks/stats.hpp"
 #include "benchmarks/config.hpp"
 #include "benchmarks/csv.hpp"
-#include "benchmarks/report_extra.hpp"
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"

@@ -23,6 +23,7 @@
 #include "benchmarks/cli_common.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
+#include "benchmarks/config.hpp"
 #include "benchmarks/matrix.hpp"
 #include "benchmarks/run_loop.hpp"
 #include "benchmarks/slurm.hpp"
@@ -272,16 +273,8 @@ struct SlurmOptions {
 };
 
 void write_script(const fs::path& file, const std::string& text) {
-  std::error_code ec;
-  fs::create_directories(file.parent_path(), ec);
-  const fs::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    if (!f.good()) throw UsageError("cannot write '" + file.string() + "'");
-  }
-  ::chmod(tmp.c_str(), 0755);
-  fs::rename(tmp, file);
+  write_file_atomic(file, text);
+  fs::permissions(file, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
 }
 
 // sbatch reads directive values up to whitespace; a path with spaces would be cut there.

@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "benchmarks/cli_error.hpp"
 
 #ifndef SB_SOURCE_DIR
@@ -113,16 +115,21 @@ json read_json_file(const fs::path& file) {
   }
 }
 
-void write_json_file(const fs::path& file, const json& j) {
-  const fs::path tmp = file.string() + ".tmp";
+void write_file_atomic(const fs::path& file, const std::string& text) {
+  if (file.has_parent_path()) fs::create_directories(file.parent_path());
+  std::string name = ".";  // built by append: GCC 12 warns (-Wrestrict, falsely) on "." + string
+  name.append(file.filename().string()).append(".tmp").append(std::to_string(::getpid()));
+  const fs::path tmp = file.parent_path() / name;
   {
-    std::ofstream out(tmp);
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw UsageError("cannot write '" + file.string() + "'");
-    out << j.dump(2) << "\n";
+    out << text;
     if (!out) throw UsageError("cannot write '" + file.string() + "'");
   }
   fs::rename(tmp, file);
 }
+
+void write_json_file(const fs::path& file, const json& j) { write_file_atomic(file, j.dump(2) + "\n"); }
 
 fs::path source_dir() { return SB_SOURCE_DIR; }
 

@@ -40,7 +40,10 @@ nlohmann::json resolve_config(const agents::MethodInfo& method, const std::strin
 
 // Reads a JSON file; throws UsageError naming the file on I/O or parse errors.
 nlohmann::json read_json_file(const std::filesystem::path& file);
-// Writes through a temporary file and a rename.
+// Writes `j` (indented) through write_file_atomic.
 void write_json_file(const std::filesystem::path& file, const nlohmann::json& j);
+// Writes `text` through a temporary file and a rename (creating the parent directories);
+// throws UsageError when it cannot.
+void write_file_atomic(const std::filesystem::path& file, const std::string& text);
 
 }  // namespace sb::bench

@@ -22,20 +22,6 @@ namespace sb::bench {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-void write_file_atomic(const fs::path& file, const std::string& text) {
-  if (file.has_parent_path()) fs::create_directories(file.parent_path());
-  std::string name = ".";  // built by append: GCC 12 warns (-Wrestrict, falsely) on "." + string
-  name.append(file.filename().string()).append(".tmp").append(std::to_string(::getpid()));
-  const fs::path tmp = file.parent_path() / name;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw UsageError("cannot write '" + file.string() + "'");
-    out << text;
-    if (!out) throw UsageError("cannot write '" + file.string() + "'");
-  }
-  fs::rename(tmp, file);
-}
-
 namespace {
 
 // Directories under `dir`, sorted by name (directory order is not stable).

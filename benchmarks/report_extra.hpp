@@ -55,8 +55,4 @@ cv::Mat camera_tracks_figure(const std::string& title, const std::vector<CameraT
 // (every seed and episode, grouped by test view).
 std::vector<CameraTrack> read_robustness_tracks(const std::filesystem::path& train_view_dir);
 
-// Writes `text` through a temporary file and a rename (creating the parent directories);
-// throws UsageError when it cannot.
-void write_file_atomic(const std::filesystem::path& file, const std::string& text);
-
 }  // namespace sb::bench

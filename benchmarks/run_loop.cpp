@@ -260,19 +260,19 @@ void run_training(const RunRequest& req) {
   json config = req.config;
   const fs::path config_file = dir / "config.json";
   const bool existing = fs::exists(config_file);
+  const agents::MethodInfo& method = find_method(config["method"]);
   if (existing && !req.resume)
     throw UsageError("run directory '" + dir.string() + "' already holds a run; pass --resume to continue it");
   if (existing) {
     json stored = read_json_file(config_file);
     json stored_resolved = stored.value("resolved", json::object());
-    const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(find_method(config["method"])));
+    const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(method));
     if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
   }
   fs::create_directories(dir);
   agents::set_compute_threads(config["run"]["threads"]);
   agents::seed_torch(config["seed"].get<std::uint64_t>());
 
-  const agents::MethodInfo& method = find_method(config["method"]);
   const sim::EnvConfig env_cfg = make_env_config(config, method.needs);
   std::unique_ptr<agents::Learner> learner = make_learner(config, req.data);
 

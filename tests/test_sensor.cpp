@@ -289,7 +289,9 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
       ASSERT_GE(train.size(), 2u);
       const auto col = std::find(train[0].begin(), train[0].end(), "cam_grad_reward_a");
       ASSERT_EQ(col != train[0].end(), m.name == "sensor");
-      if (col != train[0].end()) EXPECT_TRUE(std::isfinite(std::stod(train.back()[col - train[0].begin()])));
+      if (col != train[0].end()) {
+        EXPECT_TRUE(std::isfinite(std::stod(train.back()[col - train[0].begin()])));
+      }
     }
     // The exported policy evaluates.
     auto learner = bench::make_learner(req.config, {});
@@ -301,9 +303,11 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
 }
 
 // agent.disc_negatives: D trains on imagined pairs (Algorithm 1), replayed posterior pairs, or
-// both concatenated; each path runs, logs D's output on both kinds, and a bad value is refused.
+// both concatenated; each path runs, logs D's output on both kinds, trains D on other data
+// (other losses), and a bad value is refused.
 TEST_F(MethodRunTest, DiscriminatorNegativesSwitchRunsEachSource) {
-  for (const char* negatives : {"replay", "both"}) {
+  std::set<std::string> d_losses;  // D's loss on the same seed and data differs with its negatives
+  for (const char* negatives : {"imagined", "replay", "both"}) {
     SCOPED_TRACE(negatives);
     bench::RunRequest req;
     req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke",
@@ -319,11 +323,13 @@ TEST_F(MethodRunTest, DiscriminatorNegativesSwitchRunsEachSource) {
       ASSERT_NE(col, train[0].end()) << key;
       const double v = std::stod(train.back()[col - train[0].begin()]);
       EXPECT_TRUE(std::isfinite(v)) << key;
+      if (std::string(key) == "d_loss") d_losses.insert(train.back()[col - train[0].begin()]);
       if (std::string(key) != "d_loss") {
         EXPECT_TRUE(v > 0 && v < 1) << key;
       }
     }
   }
+  EXPECT_EQ(d_losses.size(), 3u);
   nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});
   cfg["agent"]["disc_negatives"] = "posterior";
   agents::DataPaths data;
