@@ -23,6 +23,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Torch REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(ZLIB REQUIRED)
 # jemalloc with decay off halves world-model update times (deps.md P2b); Debian ships only
 # the runtime library, so link it by path.
 find_library(JEMALLOC_LIBRARY NAMES jemalloc libjemalloc.so.2 PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE})

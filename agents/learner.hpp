@@ -47,6 +47,10 @@ struct LearnerContext {
   DataPaths data;
   std::uint64_t seed = 0;
   long total_env_steps = 0;    // the run's budget, for schedules
+  // Where a learner may keep its finished episodes once each (agents/episode_store.hpp), so
+  // that checkpoints hold weights and counters only. Empty: checkpoints carry the replay, and a
+  // learner loaded from one for acting alone may leave its replay out.
+  std::filesystem::path episode_dir;
 };
 
 struct TrainProgress {
@@ -73,6 +77,10 @@ class Learner {
   // The deployable policy alone (e.g. results/experts/cheetah.pt), and loading it back.
   virtual void export_policy(const std::filesystem::path& file) const = 0;
   virtual void import_policy(const std::filesystem::path& file) = 0;
+  // Analytic floating-point operations of one training update, by phase, named like the
+  // phase's `*_ms` scalar with `_flops` instead (e.g. world_model_flops); empty if unknown.
+  // Convention: a trained pass costs 3x its forward (backward = 2x forward).
+  virtual Scalars update_flops() const { return {}; }
 };
 
 // A registered method: its name, its defaults and its factory.

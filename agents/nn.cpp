@@ -41,7 +41,8 @@ void save_tensors(const std::filesystem::path& file, const std::map<std::string,
   std::filesystem::rename(tmp, file);
 }
 
-std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys) {
+std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys,
+                                                  const std::vector<std::string>& optional_keys) {
   torch::serialize::InputArchive archive;
   archive.load_from(file.string());
   std::map<std::string, torch::Tensor> out;
@@ -49,6 +50,10 @@ std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& f
     torch::Tensor t;
     archive.read(key, t);
     out[key] = t;
+  }
+  for (const auto& key : optional_keys) {
+    torch::Tensor t;
+    if (archive.try_read(key, t)) out[key] = t;
   }
   return out;
 }

@@ -28,7 +28,8 @@ void hard_update(torch::nn::Module& target, const torch::nn::Module& source);
 
 // Named tensors in one file (checkpoint side data: counters, RNG states, replay arrays).
 void save_tensors(const std::filesystem::path& file, const std::map<std::string, torch::Tensor>& tensors);
-std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys);
+std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys,
+                                                  const std::vector<std::string>& optional_keys = {});
 
 torch::Tensor rng_state_tensor(const sim::Rng& rng);
 void restore_rng(sim::Rng& rng, const torch::Tensor& state);

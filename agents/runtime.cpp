@@ -1,6 +1,11 @@
 #include "agents/runtime.hpp"
 
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <map>
 
 #include <BulletCollision/btBulletCollisionCommon.h>
 
@@ -19,6 +24,61 @@ nlohmann::json library_versions() {
           {"mkldnn_enabled", at::globalContext().userEnabledMkldnn()},
           {"threads", torch::get_num_threads()},
           {"bullet", BT_BULLET_VERSION}};
+}
+
+double gemm_peak_gflops(bool bf16, int n, int reps) {
+  torch::NoGradGuard no_grad;
+  const auto dtype = bf16 ? torch::kBFloat16 : torch::kFloat;
+  const torch::Tensor a = torch::randn({n, n}).to(dtype), b = torch::randn({n, n}).to(dtype);
+  torch::Tensor c = torch::mm(a, b);  // warm-up: kernel selection, page faults
+  double best = 1e30;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    c = torch::mm(a, b);
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * n / best / 1e9;
+}
+
+namespace prof = torch::autograd::profiler;
+
+void start_op_profile() { prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU)); }
+
+nlohmann::json stop_op_profile(int top) {
+  const prof::thread_event_lists lists = prof::disableProfilerLegacy();
+  struct Agg {
+    long calls = 0;
+    double self_us = 0, total_us = 0;
+  };
+  std::map<std::string, Agg> agg;
+  for (const auto& events : lists) {
+    struct Open {
+      const prof::LegacyEvent* push;
+      double child_us;
+    };
+    std::vector<Open> stack;
+    for (const auto& e : events) {
+      if (e.kind() == prof::EventKind::PushRange) {
+        stack.push_back({&e, 0.0});
+      } else if (e.kind() == prof::EventKind::PopRange && !stack.empty()) {
+        const Open open = stack.back();
+        stack.pop_back();
+        const double us = open.push->cpuElapsedUs(e);
+        Agg& a = agg[open.push->name()];
+        ++a.calls;
+        a.total_us += us;
+        a.self_us += us - open.child_us;
+        if (!stack.empty()) stack.back().child_us += us;
+      }
+    }
+  }
+  std::vector<std::pair<std::string, Agg>> rows(agg.begin(), agg.end());
+  std::sort(rows.begin(), rows.end(), [](const auto& x, const auto& y) { return x.second.self_us > y.second.self_us; });
+  nlohmann::json out = nlohmann::json::array();
+  for (int i = 0; i < std::min<int>(top, static_cast<int>(rows.size())); ++i)
+    out.push_back({{"op", rows[i].first}, {"calls", rows[i].second.calls}, {"self_ms", rows[i].second.self_us / 1e3},
+                   {"total_ms", rows[i].second.total_us / 1e3}});
+  return out;
 }
 
 }  // namespace sb::agents

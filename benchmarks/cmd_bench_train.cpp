@@ -27,7 +27,7 @@ struct BenchTrainOptions {
   std::string method = "sensor", env = "cheetah", view = "d5a60e-20", preset = "paper";
   std::vector<std::string> sets;
   std::string losses_dir;  // non-empty: write every iteration's scalars to DIR/losses.csv
-  int iters = 3, warmup = 1, threads = 1;
+  int iters = 3, warmup = 1, threads = 1, act_steps = 200, profile_top = 0;
   bool json = false;
 };
 
@@ -98,16 +98,61 @@ void run_bench_train(const BenchTrainOptions& o) {
     for (const auto& [k, v] : s)
       if (k.size() > 3 && k.substr(k.size() - 3) == "_ms") parts[k].push_back(v);
   }
+  // The op profile: one more update, outside the timed ones (the profiler slows ops down).
+  nlohmann::json profile;
+  if (o.profile_top > 0) {
+    agents::start_op_profile();
+    learner->train(1, progress);
+    profile = agents::stop_op_profile(o.profile_top);
+  }
+  // Acting as the harness collects: one stochastic act() per agent step on fresh renders (the
+  // env step itself is not timed; nothing is observed, so the learner's data stay as they were).
+  std::vector<double> act_ms;
+  {
+    sim::Observation obs = env.reset(7);
+    learner->begin_episode(obs, false);
+    for (int k = 0; k < o.act_steps; ++k) {
+      const auto t0 = Clock::now();
+      const sim::Action a = learner->act(obs, false);
+      act_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      const sim::Step st = env.step(a);
+      obs = st.obs;
+      if (st.terminated || st.truncated) obs = env.reset(8 + k), learner->begin_episode(obs, false);
+    }
+  }
   fs::remove_all(tmp);
   if (!o.losses_dir.empty()) write_losses(o.losses_dir, history);
+  // Achieved GFLOP/s per phase from the learner's analytic counts, against a GEMM measured here
+  // with the same threads and the world model's dtype.
+  const bool bf16 = config["agent"].contains("world_model") && config["agent"]["world_model"].value("bf16", false);
+  const double peak = agents::gemm_peak_gflops(bf16);
+  const agents::Scalars flops = learner->update_flops();
   const auto& agent = config["agent"];
   std::printf("%s on %s, preset %s, %d thread(s): %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
               o.env.c_str(), o.preset.c_str(), o.threads, median(totals), o.iters, o.warmup);
-  for (const auto& [k, v] : parts) std::printf("  %-18s %10.1f ms\n", k.c_str(), median(v));
+  for (const auto& [k, v] : parts) {
+    const auto f = flops.find(k.substr(0, k.size() - 3) + "_flops");
+    if (f == flops.end()) std::printf("  %-18s %10.1f ms\n", k.c_str(), median(v));
+    else std::printf("  %-18s %10.1f ms  %8.3f GFLOP  %6.2f GFLOP/s\n", k.c_str(), median(v), f->second / 1e9, f->second / median(v) / 1e6);
+  }
+  std::printf("  %-18s %10.3f ms (median of %d stochastic act() calls)\n", "act", median(act_ms), o.act_steps);
+  std::printf("  %-18s %10.1f GFLOP/s (%s GEMM, %d thread(s))\n", "peak", peak, bf16 ? "bf16" : "fp32", o.threads);
+  for (const auto& row : profile)
+    std::printf("  op %-40s %6ld calls %9.2f ms self %9.2f ms total\n", row["op"].get<std::string>().c_str(), row["calls"].get<long>(),
+                row["self_ms"].get<double>(), row["total_ms"].get<double>());
   if (o.json) {
     nlohmann::json j = {{"method", o.method}, {"env", o.env},          {"preset", o.preset},         {"threads", o.threads},
                         {"iters", o.iters},   {"ms_per_iteration", median(totals)}, {"iteration_runs_ms", totals}};
     for (const auto& [k, v] : parts) j[k] = median(v);
+    j["act_ms"] = median(act_ms);
+    j["peak_gflops"] = peak;
+    j["peak_dtype"] = bf16 ? "bf16" : "fp32";
+    for (const auto& [k, f] : flops) {
+      j[k] = f;
+      const std::string ms_key = k.substr(0, k.size() - 6) + "_ms";
+      if (parts.count(ms_key)) j[k.substr(0, k.size() - 6) + "_gflops"] = f / median(parts[ms_key]) / 1e6;
+    }
+    if (!profile.is_null()) j["profile"] = profile;
     for (const char* k : {"world_model_ms", "discriminator_ms", "actor_critic_ms"})
       if (!j.contains(k)) j[k] = 0.0;
     if (agent.contains("batch_size")) j["batch_size"] = agent["batch_size"];
@@ -131,6 +176,8 @@ void add_bench_train_command(CLI::App& app) {
   cmd->add_option("--warmup", o->warmup, "untimed iterations first")->capture_default_str()->check(CLI::Range(0, 100));
   cmd->add_option("--threads", o->threads, "compute threads")->capture_default_str()->check(CLI::Range(1, 64));
   cmd->add_flag("--json", o->json, "print one JSON object as the last line");
+  cmd->add_option("--act-steps", o->act_steps, "stochastic act() calls timed for act_ms")->capture_default_str()->check(CLI::Range(1, 100000));
+  cmd->add_option("--profile", o->profile_top, "profile one more update and print its N costliest ops by self time")->check(CLI::Range(1, 1000));
   cmd->add_option("--losses", o->losses_dir, "write every iteration's losses and timings to DIR/losses.csv");
   cmd->callback([o] { run_bench_train(*o); });
 }

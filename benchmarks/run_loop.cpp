@@ -170,7 +170,7 @@ agents::EnvSpec make_env_spec(const sim::Env& env) {
   return spec;
 }
 
-std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::DataPaths& data) {
+std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::DataPaths& data, const fs::path& episode_dir) {
   const agents::MethodInfo& method = find_method(config.at("method"));
   sim::EnvConfig ec = make_env_config(config, method.needs);
   ec.render = false;  // only the spec is needed here
@@ -184,6 +184,7 @@ std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::
   ctx.data = data;
   ctx.seed = config.at("seed");
   ctx.total_env_steps = config.at("run").at("env_steps");
+  ctx.episode_dir = episode_dir;
   return method.make(ctx);
 }
 
@@ -274,7 +275,7 @@ void run_training(const RunRequest& req) {
   agents::seed_torch(config["seed"].get<std::uint64_t>());
 
   const sim::EnvConfig env_cfg = make_env_config(config, method.needs);
-  std::unique_ptr<agents::Learner> learner = make_learner(config, req.data);
+  std::unique_ptr<agents::Learner> learner = make_learner(config, req.data, dir / "episodes");
 
   LoopState st;
   const fs::path ckpt = req.resume ? latest_checkpoint(dir) : fs::path();

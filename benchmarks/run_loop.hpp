@@ -25,7 +25,10 @@ void run_training(const RunRequest& request);
 // The environment a method runs in, from a resolved config.
 sim::EnvConfig make_env_config(const nlohmann::json& config, const agents::EnvNeeds& needs);
 agents::EnvSpec make_env_spec(const sim::Env& env);
-std::unique_ptr<agents::Learner> make_learner(const nlohmann::json& config, const agents::DataPaths& data);
+// `episode_dir`: where the learner may store finished episodes once (a training run's
+// RUN/episodes); empty for acting alone.
+std::unique_ptr<agents::Learner> make_learner(const nlohmann::json& config, const agents::DataPaths& data,
+                                              const std::filesystem::path& episode_dir = {});
 // Loads a checkpoint directory (learner.load) or an exported policy file (import_policy);
 // a LibTorch failure becomes a one-line UsageError naming the file.
 void load_learner_state(agents::Learner& learner, const std::filesystem::path& source);

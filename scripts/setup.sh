@@ -10,7 +10,7 @@ cd "$root"
 packages=(
   build-essential cmake ninja-build pkg-config git
   libbullet-dev libeigen3-dev libosmesa6-dev libopencv-dev libnlopt-cxx-dev
-  libtorch-dev libopenblas0-openmp libjemalloc2 libhdf5-dev
+  libtorch-dev libopenblas0-openmp libjemalloc2 libhdf5-dev zlib1g-dev
   libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
 )
 

@@ -30,6 +30,9 @@ struct RoundTripPlan {
   int warm_episodes = 2;  // collected before the first updates
   int updates = 2;        // before the save, and again after it
   long total_env_steps = 400;
+  // Non-empty: both learners keep their episodes in this store (as a run does), so the
+  // checkpoint holds only the count and the second learner reads them back from here.
+  std::filesystem::path episode_dir;
 };
 
 // Trains a learner briefly and checkpoints it into `ck`; then the original and a fresh learner
@@ -39,7 +42,7 @@ struct RoundTripPlan {
 inline void expect_checkpoint_round_trip(const nlohmann::json& cfg, const agents::DataPaths& data, const std::filesystem::path& ck,
                                          const RoundTripPlan& plan = {}) {
   const agents::MethodInfo& method = bench::find_method(cfg.at("method").get<std::string>());
-  auto a = bench::make_learner(cfg, data);
+  auto a = bench::make_learner(cfg, data, plan.episode_dir);
   sim::Env env(bench::make_env_config(cfg, method.needs));
   for (int e = 0; e < plan.warm_episodes; ++e) bench::collect_episode(*a, env, e);
   ASSERT_FALSE(a->train(plan.updates, {200, plan.total_env_steps}).empty());
@@ -47,7 +50,7 @@ inline void expect_checkpoint_round_trip(const nlohmann::json& cfg, const agents
   a->save(ck);
   bench::collect_episode(*a, env, 7);
   const agents::Scalars sa = a->train(plan.updates, {300, plan.total_env_steps});
-  auto b = bench::make_learner(cfg, data);
+  auto b = bench::make_learner(cfg, data, plan.episode_dir);
   b->load(ck);
   bench::collect_episode(*b, env, 7);
   const agents::Scalars sb = b->train(plan.updates, {300, plan.total_env_steps});

@@ -17,6 +17,7 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "tests/learner_checks.hpp"
 #include "tests/test_util.hpp"
 
 using namespace sb::bench;
@@ -182,6 +183,56 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   EXPECT_EQ(read_csv(a / "camera.csv"), read_csv(b / "camera.csv"));
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// SENSOR keeps its episodes in RUN/episodes, written once as each ends; a checkpoint names how
+// many it covers. Killed at a checkpoint, with what a kill during the next append leaves behind
+// (a torn episode file past the checkpoint's count, a stray temporary), it resumes to the same
+// eval.csv as an uninterrupted run, and no checkpoint carries the images.
+TEST(RunLoop, SensorKilledDuringAnEpisodeAppendResumesExactly) {
+  const fs::path a = fresh_dir("sensor-uninterrupted"), b = fresh_dir("sensor-killed"), demos = fresh_dir("sensor-demos");
+  fs::create_directories(demos);
+  sb::test::record_random_demos("walker", demos / "random.h5");
+  const std::vector<std::string> base = {"train", "--method", "sensor", "--env", "walker", "--preset", "smoke", "--seed", "3",
+                                         "--threads", "1", "--set", "run.env_steps=1000", "--demos", (demos / "random.h5").string(), "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ASSERT_EQ(run_binary(with({"--out", a.string()})), 0);
+  pid_t pid = 0;
+  run_binary(with({"--out", b.string()}), &pid, /*wait=*/false);
+  bool killed = false;
+  for (int i = 0; i < 12000 && !killed; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (fs::exists(b / "checkpoints" / "step400" / "harness.json")) {
+      ::kill(pid, SIGKILL);
+      killed = true;
+    }
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(killed) << "the run never reached its second checkpoint";
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  fs::path ckpt;
+  for (const auto& e : fs::directory_iterator(b / "checkpoints")) ckpt = e.path();
+  const long covered = std::stol(ckpt.filename().string().substr(4)) / 100;  // smoke episodes are 100 env steps
+  {
+    char name[64];
+    std::snprintf(name, sizeof(name), "agent-%07ld.ep", covered);
+    std::ofstream(b / "episodes" / name, std::ios::trunc) << "torn";
+    std::snprintf(name, sizeof(name), "agent-%07ld.ep.tmp", covered + 1);
+    std::ofstream(b / "episodes" / name, std::ios::trunc) << "torn";
+  }
+  EXPECT_LT(fs::file_size(ckpt / "agent_state.pt"), 100000u);  // counters and lengths, no images
+  ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume"})), 0);
+  EXPECT_EQ(eval_rows(a), eval_rows(b));
+  EXPECT_EQ(read_csv(a / "camera.csv"), read_csv(b / "camera.csv"));
+  // A damaged episode file that the checkpoint does cover is a corrupt checkpoint: exit 2.
+  std::ofstream(b / "episodes" / "agent-0000000.ep", std::ios::trunc) << "torn";
+  EXPECT_EQ(run_binary(with({"--out", b.string(), "--resume", "--set", "run.env_steps=1200"})), 2);
+  for (const auto& d : {a, b, demos}) fs::remove_all(d);
 }
 
 TEST(RunLoop, CorruptCheckpointIsAUsageError) {

@@ -356,4 +356,45 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
     data.expert_demos = demos;
     test::expect_checkpoint_round_trip(cfg, data, dir / (std::string("ck-") + method), {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000});
   }
+  // With an episode store (as in a run): the checkpoint holds no images, the episodes come back
+  // from the store, and the run continues identically.
+  const nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  const fs::path ck = dir / "ck-sensor-store", store = dir / "ck-sensor-store-episodes";
+  test::expect_checkpoint_round_trip(cfg, data, ck, {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000, .episode_dir = store});
+  EXPECT_TRUE(fs::exists(store / "agent-0000003.ep"));  // 3 warm episodes, then one more after the save
+  EXPECT_LT(fs::file_size(ck / "agent_state.pt"), 100000u);
+}
+
+TEST(WorldModel, DecoderMatchesItsConvTranspose2dModules) {
+  // The decoder computes its first layer (on a 1x1 input) as a matrix product and the rest as
+  // phase convolutions: it must equal running its own ConvTranspose2d modules.
+  agents::wm::WorldModelConfig c;
+  c.depth = 4;
+  agents::wm::WorldModel model(c);
+  const torch::Tensor feat = torch::randn({3, model->feat_dims()});
+  torch::Tensor ref = model->decoder->fc->forward(feat).reshape({3, model->decoder->width, 1, 1});
+  ref = model->decoder->deconvs->forward(ref);
+  const torch::Tensor got = model->decoder->forward(feat);
+  ASSERT_EQ(got.sizes(), ref.sizes());
+  EXPECT_TRUE(torch::allclose(got, ref, 1e-4, 1e-5)) << (got - ref).abs().max().item<double>();
+}
+
+TEST(WorldModel, SequenceFilterMatchesStepByStep) {
+  // observe() filters a whole sequence with its input layers batched over time: it must equal
+  // obs_step applied step by step with the same random draws.
+  agents::wm::WorldModelConfig c;
+  c.depth = 4;
+  c.embed = 32;
+  agents::wm::WorldModel model(c);
+  const torch::Tensor embed = torch::randn({2, 6, 32}), action = torch::rand({2, 6, 9}) * 2 - 1;
+  torch::manual_seed(5);
+  const auto seq = model->observe(embed, action);
+  torch::manual_seed(5);
+  agents::wm::LatentState s = model->initial(2);
+  for (long t = 0; t < 6; ++t) {
+    s = model->obs_step(s, action.select(1, t), embed.select(1, t));
+    EXPECT_TRUE(torch::allclose(seq.post_feat.select(1, t), s.feat(), 1e-4, 1e-5)) << "step " << t;
+  }
 }

@@ -22,19 +22,23 @@ torch::Tensor k_step_returns(const torch::Tensor& rewards, const torch::Tensor& 
   const long H = rewards.size(0);
   if (values.size(0) != H + 1) throw std::invalid_argument("k_step_returns: values must have H + 1 rows");
   if (K < 1) throw std::invalid_argument("k_step_returns: K must be >= 1");
-  std::vector<torch::Tensor> out;
+  // All H returns as two matrix products (one op each instead of H^2 / 2 small adds):
+  // v = R r + B V with R[t, t+j] = gamma^j for j < k_t and B[t, t+k_t] = gamma^k_t.
+  std::vector<float> r_coef(H * H, 0.0f), v_coef(H * (H + 1), 0.0f);
   for (long t = 0; t < H; ++t) {
     const long k = std::min<long>(K, H - t);
-    torch::Tensor v = torch::zeros_like(rewards[0]);
     double discount = 1.0;
-    for (long j = 0; j < k; ++j) {
-      v = v + discount * rewards[t + j];
-      discount *= gamma;
-    }
-    if (bootstrap) v = v + discount * values[t + k];
-    out.push_back(v);
+    for (long j = 0; j < k; ++j, discount *= gamma) r_coef[t * H + t + j] = static_cast<float>(discount);
+    if (bootstrap) v_coef[t * (H + 1) + t + k] = static_cast<float>(discount);
   }
-  return torch::stack(out);
+  const auto opts = torch::TensorOptions().dtype(rewards.scalar_type());
+  const torch::Tensor R = torch::from_blob(r_coef.data(), {H, H}, torch::kFloat).to(opts, false, /*copy=*/true);  // autograd keeps it
+  torch::Tensor out = torch::mm(R, rewards.reshape({H, -1}));
+  if (bootstrap) {
+    const torch::Tensor B = torch::from_blob(v_coef.data(), {H, H + 1}, torch::kFloat).to(opts, false, /*copy=*/true);
+    out = out + torch::mm(B, values.reshape({H + 1, -1}));
+  }
+  return out.reshape(rewards.sizes());
 }
 
 std::vector<long> select_heads(int n1, int n2, sim::Rng& rng) {

@@ -13,8 +13,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include "agents/dataset.hpp"
+#include "agents/episode_store.hpp"
 #include "agents/nn.hpp"
 #include "agents/sensor/discriminator.hpp"
 #include "agents/sensor/objectives.hpp"
@@ -59,6 +61,9 @@ struct SensorConfig {
   // two together. A D trained on replay alone calls the imagined pairs expert-like (they lie off
   // the posterior distribution), so the policy can climb D in imagination only.
   std::string disc_negatives = "imagined";
+  // The camera-gradient probe (cam_grad_* in train.csv), once per train() call; a diagnostic
+  // that costs about half an update, so off when profiling.
+  bool camera_probe = true;
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -77,7 +82,7 @@ struct SensorConfig {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives)
+                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe)
 
 SensorConfig parse_sensor_config(const json& j) {
   SensorConfig c = j.get<SensorConfig>();
@@ -188,7 +193,11 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 class SensorAgent final : public Learner {
  public:
   explicit SensorAgent(const LearnerContext& ctx)
-      : cfg_(parse_sensor_config(ctx.config)), env_(ctx.env), rng_(ctx.seed ^ 0x5E4507ull), total_env_steps_(ctx.total_env_steps) {
+      : cfg_(parse_sensor_config(ctx.config)),
+        env_(ctx.env),
+        rng_(ctx.seed ^ 0x5E4507ull),
+        total_env_steps_(ctx.total_env_steps),
+        store_(ctx.episode_dir) {
     wm::WorldModelConfig wc = wm::parse_world_model(cfg_.world_model);
     wc.decoupled = cfg_.decoupled;
     wc.action_dims = 9;
@@ -214,9 +223,11 @@ class SensorAgent final : public Learner {
   }
 
   void begin_episode(const sim::Observation& first, bool eval) override {
-    torch::NoGradGuard no_grad;
-    state_ = model_->initial(1);
-    prev_action_ = torch::zeros({1, 9});
+    {
+      c10::InferenceMode inference;
+      state_ = model_->initial(1);
+      prev_action_ = torch::zeros({1, 9});
+    }
     if (!eval) {
       pending_images_ = {image_tensor(first.image)};
       pending_actions_ = {torch::zeros({9})};
@@ -232,8 +243,12 @@ class SensorAgent final : public Learner {
       prev_action_ = action_tensor(a).unsqueeze(0);
       return a;
     }
-    torch::NoGradGuard no_grad;
-    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(image_tensor(obs.image).unsqueeze(0)));
+    // Inference mode: no autograd bookkeeping at all (state_ and prev_action_ never meet a
+    // training graph). The image is read in place; preprocess makes the float copy.
+    c10::InferenceMode inference;
+    const sim::Image& img = obs.image;
+    const torch::Tensor pixels = torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {1, img.height, img.width, 3}, torch::kUInt8);
+    const torch::Tensor embed = model_->encoder->forward(wm::preprocess(pixels));
     state_ = model_->obs_step(state_, prev_action_, embed, nullptr, /*sample=*/!deterministic);
     torch::Tensor action = policy_->forward(state_.feat(), deterministic);
     if (!deterministic && cfg_.expl_noise > 0) action = (action + cfg_.expl_noise * torch::randn_like(action)).clamp(-1, 1);
@@ -254,7 +269,10 @@ class SensorAgent final : public Learner {
     for (double& v : applied.sensor) v = std::clamp(v, -1.0, 1.0);
     pending_actions_.push_back(action_tensor(applied));
     if (step.terminated || step.truncated) {
-      if (static_cast<int>(pending_images_.size()) >= cfg_.seq_len) agent_.push_back({torch::stack(pending_images_), torch::stack(pending_actions_)});
+      if (static_cast<int>(pending_images_.size()) >= cfg_.seq_len) {
+        agent_.push_back({torch::stack(pending_images_), torch::stack(pending_actions_)});
+        if (store_.enabled()) store_.write("agent", static_cast<long>(agent_.size()) - 1, to_stored(agent_.back()));
+      }
       pending_images_.clear();
       pending_actions_.clear();
     }
@@ -265,7 +283,7 @@ class SensorAgent final : public Learner {
     Scalars sum;
     for (int u = 0; u < updates; ++u)
       for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
-    if (cfg_.active_sensing) {
+    if (cfg_.active_sensing && cfg_.camera_probe) {
       const auto t0 = Clock::now();
       for (const auto& [k, v] : camera_gradient_probe(progress)) sum[k] = v;
       sum["diagnostics_ms"] = ms_since(t0);  // logging, not training: bench-train leaves it out
@@ -290,8 +308,12 @@ class SensorAgent final : public Learner {
                                               {"torch_rng", nn::torch_rng_state()},
                                               {"lengths", torch::tensor(lengths.empty() ? std::vector<long>{0} : lengths, torch::kInt64)},
                                               {"n_episodes", torch::tensor({static_cast<long>(agent_.size())}, torch::kInt64)}};
-    t["images"] = imgs.empty() ? torch::zeros({0}, torch::kUInt8) : torch::cat(imgs);
-    t["actions"] = acts.empty() ? torch::zeros({0}) : torch::cat(acts);
+    // With an episode store the replay is already on disk (written as each episode ended): the
+    // checkpoint names how many episodes it covers, nothing more.
+    if (!store_.enabled()) {
+      t["images"] = imgs.empty() ? torch::zeros({0}, torch::kUInt8) : torch::cat(imgs);
+      t["actions"] = acts.empty() ? torch::zeros({0}) : torch::cat(acts);
+    }
     nn::save_tensors(dir / "agent_state.pt", t);
   }
 
@@ -304,18 +326,55 @@ class SensorAgent final : public Learner {
     torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
     torch::load(*critic_opt_, (dir / "critic_opt.pt").string());
     for (std::size_t h = 0; h < disc_opts_.size(); ++h) torch::load(*disc_opts_[h], (dir / ("disc_opt" + std::to_string(h) + ".pt")).string());
-    auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes", "images", "actions"});
+    auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes"}, {"images", "actions"});
     env_steps_seen_ = t["counters"][0].item<long>();
     iterations_ = t["counters"][1].item<long>();
     nn::restore_rng(rng_, t["rng"]);
     nn::restore_torch_rng(t["torch_rng"]);
     agent_.clear();
-    long offset = 0;
-    for (long e = 0; e < t["n_episodes"][0].item<long>(); ++e) {
-      const long n = t["lengths"][e].item<long>();
-      agent_.push_back({t["images"].narrow(0, offset, n).clone(), t["actions"].narrow(0, offset, n).clone()});
-      offset += n;
-    }
+    const long n_episodes = t["n_episodes"][0].item<long>();
+    if (n_episodes < 0 || n_episodes > t["lengths"].numel()) throw std::runtime_error("agent_state.pt: bad episode count");
+    if (t.count("images")) {  // the replay inside the checkpoint (no episode store)
+      long offset = 0;
+      for (long e = 0; e < n_episodes; ++e) {
+        const long n = t["lengths"][e].item<long>();
+        if (n < 1 || offset + n > t["images"].size(0) || offset + n > t["actions"].size(0)) throw std::runtime_error("agent_state.pt: replay shorter than its lengths");
+        agent_.push_back({t["images"].narrow(0, offset, n).clone(), t["actions"].narrow(0, offset, n).clone()});
+        offset += n;
+      }
+    } else if (store_.enabled()) {  // the first n_episodes files of the store; later ones are from after this checkpoint
+      for (long e = 0; e < n_episodes; ++e) {
+        SeqEpisode ep = from_stored(store_.read("agent", e));
+        if (ep.images.size(0) != t["lengths"][e].item<long>()) throw std::runtime_error("episode " + std::to_string(e) + " of the store does not match the checkpoint");
+        agent_.push_back(std::move(ep));
+      }
+    }  // else: loaded for acting alone (eval, robustness), the replay is not needed
+  }
+
+  // One iteration's analytic FLOPs, phase by phase as `iteration` times them (the camera
+  // probe is a diagnostic, not counted). A trained pass counts 3x its forward (backward: input
+  // and weight gradients), a pass the gradient only flows through (the model, D and the critic
+  // under the actor's loss) 2x, the gradient penalty 7x (forward, the parameter gradient with
+  // its graph, and that graph's backward).
+  Scalars update_flops() const override {
+    const double BT = static_cast<double>(cfg_.batch_size) * cfg_.seq_len, H = cfg_.horizon, N = BT, HN = H * N;
+    const double expert_pairs = cfg_.batch_size * (cfg_.seq_len - 1.0);
+    double d_head = 0;  // one head, per row: its weight matrices (biases are [1, out])
+    for (const auto& t : disc_->head_parameters(0))
+      if (t.size(0) > 1) d_head += 2.0 * t.numel();
+    const double n1 = cfg_.ensemble[0], n2 = cfg_.ensemble[1];
+    const double negatives = cfg_.disc_negatives == "imagined" ? HN : cfg_.disc_negatives == "replay" ? expert_pairs : HN + expert_pairs;
+    const double policy = wm::dense_flops_per_row(*policy_), critic = wm::dense_flops_per_row(*critic_);
+    Scalars f;
+    f["world_model_flops"] = 3 * (model_->encoder_flops(BT) + model_->obs_step_flops(BT) + model_->decoder_flops(BT));
+    f["discriminator_flops"] = model_->encoder_flops(BT) + model_->obs_step_flops(BT)                  // expert posteriors
+                               + 3 * n2 * d_head * (negatives + expert_pairs)                            // BCE
+                               + 7 * n2 * d_head * std::min(negatives, expert_pairs)                     // gradient penalty
+                               + n2 * d_head * (HN + expert_pairs);                                      // logged D outputs
+    const double boot_rows = cfg_.bootstrap ? (H + 1 - std::min<double>(cfg_.return_k, H)) * N : 0.0;
+    f["actor_critic_flops"] = 3 * HN * policy + 2 * (model_->img_step_flops(HN) + n1 * d_head * HN + critic * boot_rows)  // actor
+                              + 3 * critic * HN;                                                                     // critic
+    return f;
   }
 
   void export_policy(const fs::path& file) const override {
@@ -342,6 +401,25 @@ class SensorAgent final : public Learner {
 
  private:
   torch::nn::Sequential register_critic(torch::nn::Sequential net) { return net; }
+
+  static StoredEpisode to_stored(const SeqEpisode& e) {
+    StoredEpisode s;
+    const torch::Tensor img = e.images.contiguous(), act = e.actions.contiguous();
+    s.image_shape = img.sizes().vec();
+    s.action_shape = act.sizes().vec();
+    s.images.assign(img.data_ptr<std::uint8_t>(), img.data_ptr<std::uint8_t>() + img.numel());
+    s.actions.assign(act.data_ptr<float>(), act.data_ptr<float>() + act.numel());
+    return s;
+  }
+  SeqEpisode from_stored(const StoredEpisode& s) const {
+    if (s.image_shape.size() != 4 || s.image_shape[1] != env_.image_size || s.image_shape[2] != env_.image_size || s.image_shape[3] != 3 ||
+        s.action_shape.size() != 2 || s.action_shape[0] != s.image_shape[0] || s.action_shape[1] != 9)
+      throw std::runtime_error("episode store: an episode has the wrong shape");
+    torch::Tensor img = torch::empty(s.image_shape, torch::kUInt8), act = torch::empty(s.action_shape);
+    std::memcpy(img.data_ptr<std::uint8_t>(), s.images.data(), s.images.size());
+    std::memcpy(act.data_ptr<float>(), s.actions.data(), s.actions.size() * sizeof(float));
+    return {img, act};
+  }
 
   void load_expert(const fs::path& file) {
     const Dataset ds = read_dataset(file);
@@ -475,7 +553,11 @@ class SensorAgent final : public Learner {
     l.head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, N});
     l.reward = sensor::eps_reward(l.head_probs, eps, cfg_.min_reward);
     l.return_reward = cfg_.reward == "log" ? l.reward.log() : l.reward;
-    l.values = critic_->forward(im.feat).squeeze(-1);  // [H+1, N]
+    // The K-step returns bootstrap from V at steps min(K, H)..H only (all at H when K = H), so
+    // the critic runs with gradients on those rows alone; the rest stay zero and are never read.
+    const long k0 = std::min<long>(cfg_.return_k, H);
+    l.values = cfg_.bootstrap ? torch::cat({torch::zeros({k0, N}), critic_->forward(im.feat.narrow(0, k0, H + 1 - k0)).squeeze(-1)})
+                              : torch::zeros({H + 1, N});  // [H+1, N]
     const torch::Tensor returns = sensor::k_step_returns(l.return_reward, l.values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
     l.actor = -returns.mean();
     const torch::Tensor v_pred = critic_->forward(im.feat.narrow(0, 0, H).detach()).squeeze(-1);
@@ -536,15 +618,16 @@ class SensorAgent final : public Learner {
 
     // 3. Discriminators: the selected heads only. d_imagined and d_replay are D's mean output on
     // the imagined pairs and on the agent's replayed posterior pairs, whichever D trains on: a
-    // gap between them means D tells prior from posterior features, not agent from expert.
+    // gap between them means D tells prior from posterior features, not agent from expert. They
+    // are read off the logits of D's own step (before it) where D saw those pairs, and from a
+    // separate pass only where it did not.
     t0 = Clock::now();
     const std::vector<long> heads = sensor::select_heads(cfg_.ensemble[0], cfg_.ensemble[1], rng_);
     const torch::Tensor imagined_in = policy_pairs(im).detach(), replay_in = replay_pairs(batch, wl);
-    const bool needs_replay = cfg_.disc_negatives != "imagined";
-    if (!needs_replay || replay_in.defined()) {  // a batch without agent rows (rare) skips a D step that needs them
-      const torch::Tensor negatives = cfg_.disc_negatives == "imagined" ? imagined_in
-                                      : cfg_.disc_negatives == "replay" ? replay_in
-                                                                        : torch::cat({imagined_in, replay_in});
+    const bool uses_imagined = cfg_.disc_negatives != "replay", uses_replay = cfg_.disc_negatives != "imagined";
+    torch::Tensor imagined_logits, replay_logits;
+    if (!uses_replay || replay_in.defined()) {  // a batch without agent rows (rare) skips a D step that needs them
+      const torch::Tensor negatives = !uses_replay ? imagined_in : !uses_imagined ? replay_in : torch::cat({imagined_in, replay_in});
       const DiscLoss dl = discriminator_loss(negatives, expert_pairs(), heads);
       const auto d_params = disc_params(heads);
       set_grads(dl.total, d_params, false);
@@ -552,12 +635,17 @@ class SensorAgent final : public Learner {
       out["d_loss"] = dl.bce.item<double>();
       out["gp"] = dl.gp.item<double>();
       out["d_expert"] = torch::sigmoid(dl.expert_logits).mean().item<double>();
+      const torch::Tensor logits = dl.policy_logits.detach();  // [heads, negatives]
+      if (uses_imagined) imagined_logits = logits.narrow(1, 0, imagined_in.size(0));
+      if (uses_replay) replay_logits = logits.narrow(1, logits.size(1) - replay_in.size(0), replay_in.size(0));
     }
     out["discriminator_ms"] = ms_since(t0);
     {
       torch::NoGradGuard no_grad;
-      out["d_imagined"] = torch::sigmoid(disc_->logits(imagined_in, heads)).mean().item<double>();
-      if (replay_in.defined()) out["d_replay"] = torch::sigmoid(disc_->logits(replay_in, heads)).mean().item<double>();
+      if (!imagined_logits.defined()) imagined_logits = disc_->logits(imagined_in, heads);
+      if (!replay_logits.defined() && replay_in.defined()) replay_logits = disc_->logits(replay_in, heads);
+      out["d_imagined"] = torch::sigmoid(imagined_logits).mean().item<double>();
+      if (replay_logits.defined()) out["d_replay"] = torch::sigmoid(replay_logits).mean().item<double>();
     }
 
     // 4. Critic and actors on the eps-reward of all N1 (updated) heads.
@@ -631,6 +719,7 @@ class SensorAgent final : public Learner {
   EnvSpec env_;
   sim::Rng rng_;
   long total_env_steps_;
+  EpisodeStore store_;
   wm::WorldModel model_{nullptr};
   Policy policy_{nullptr};
   torch::nn::Sequential critic_{nullptr};

@@ -123,16 +123,23 @@ torch::Tensor conv_transpose2d_as_conv(const torch::Tensor& x, const torch::Tens
 
 torch::Tensor ConvDecoderImpl::forward(torch::Tensor feat) {
   Bf16Autocast autocast(bf16);
-  torch::Tensor x = fc->forward(feat).reshape({-1, width, 1, 1});
-  if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+  torch::Tensor x = fc->forward(feat);
   // LibTorch 1.13 runs ConvTranspose2d on its slow im2col path; the same layer as a regular
   // convolution goes through oneDNN. The modules stay ConvTranspose2d (their parameters and
   // checkpoints are unchanged); only the arithmetic is rerouted.
   for (std::size_t i = 0; i < deconvs->size(); ++i) {
-    if (auto* deconv = deconvs->ptr(i)->as<torch::nn::ConvTranspose2d>())
-      x = conv_transpose2d_as_conv(x, deconv->weight, deconv->bias, 2);
-    else
+    auto* deconv = deconvs->ptr(i)->as<torch::nn::ConvTranspose2d>();
+    if (!deconv) {
       x = deconvs->ptr(i)->as<torch::nn::ReLU>()->forward(x);
+    } else if (i == 0) {
+      // On a 1x1 input a transposed convolution is a matrix product: [N, C] x [C, C_out k k].
+      const torch::Tensor& w = deconv->weight;  // [C, C_out, k, k]
+      const long n = x.size(0), c_out = w.size(1), k = w.size(2);
+      x = torch::addmm(deconv->bias.repeat_interleave(k * k), x.reshape({n, width}), w.reshape({width, c_out * k * k})).reshape({n, c_out, k, k});
+      if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
+    } else {
+      x = conv_transpose2d_as_conv(x, deconv->weight, deconv->bias, 2);
+    }
   }
   return x.to(torch::kFloat).contiguous();
 }
@@ -170,6 +177,34 @@ std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tenso
   const State prior = img_step(prev, action, sample);
   const torch::Tensor x = F::elu(obs_out->forward(torch::cat({prior.deter, embed}, -1)));
   return {gaussian_state(obs_dist->forward(x), prior.deter, sample), prior};
+}
+
+std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, const torch::Tensor& action) {
+  const long B = embed.size(0), T = embed.size(1), A = action.size(-1);
+  // img_in(cat(stoch, a)) = W_s stoch + (W_a a + b) and obs_out(cat(deter, e)) = W_d deter + (W_e e + b):
+  // the bracketed halves depend on the data alone, so they are computed for every step at once.
+  const torch::Tensor w_in = img_in->weight, w_obs = obs_out->weight;
+  const torch::Tensor w_stoch = w_in.narrow(1, 0, stoch).t(), w_deter = w_obs.narrow(1, 0, deter).t();
+  const torch::Tensor a_in = F::linear(action, w_in.narrow(1, stoch, A), img_in->bias);            // [B, T, hidden]
+  const torch::Tensor e_in = F::linear(embed, w_obs.narrow(1, deter, embed.size(-1)), obs_out->bias);  // [B, T, hidden]
+  State state = initial(B);
+  std::vector<State> posts, priors;
+  posts.reserve(T), priors.reserve(T);
+  for (long t = 0; t < T; ++t) {
+    torch::Tensor x = F::elu(torch::addmm(a_in.select(1, t), state.stoch, w_stoch));
+    const torch::Tensor d = cell->forward(x, state.deter);
+    x = F::elu(img_out->forward(d));
+    priors.push_back(gaussian_state(img_dist->forward(x), d, true));
+    x = F::elu(torch::addmm(e_in.select(1, t), d, w_deter));
+    state = gaussian_state(obs_dist->forward(x), d, true);
+    posts.push_back(state);
+  }
+  auto stack = [](const std::vector<State>& seq) {
+    std::vector<torch::Tensor> m, s, z, d;
+    for (const auto& st : seq) m.push_back(st.mean), s.push_back(st.std), z.push_back(st.stoch), d.push_back(st.deter);
+    return State{torch::stack(m, 1), torch::stack(s, 1), torch::stack(z, 1), torch::stack(d, 1)};
+  };
+  return {stack(posts), stack(priors)};
 }
 
 torch::Tensor gaussian_kl(const State& post, const State& prior) {
@@ -243,30 +278,16 @@ LatentState WorldModelImpl::obs_step(const LatentState& prev, const torch::Tenso
 }
 
 WorldModelImpl::Observed WorldModelImpl::observe(const torch::Tensor& embed, const torch::Tensor& action) {
-  const long B = embed.size(0), T = embed.size(1);
-  LatentState state = initial(B);
-  std::vector<std::vector<State>> posts(rssms.size()), priors(rssms.size());
-  for (long t = 0; t < T; ++t) {
-    LatentState prior;
-    state = obs_step(state, action.select(1, t), embed.select(1, t), &prior);
-    for (std::size_t i = 0; i < rssms.size(); ++i) {
-      posts[i].push_back(state.parts[i]);
-      priors[i].push_back(prior.parts[i]);
-    }
-  }
-  auto stack = [](const std::vector<State>& seq) {
-    std::vector<torch::Tensor> m, s, z, d;
-    for (const auto& st : seq) m.push_back(st.mean), s.push_back(st.std), z.push_back(st.stoch), d.push_back(st.deter);
-    return State{torch::stack(m, 1), torch::stack(s, 1), torch::stack(z, 1), torch::stack(d, 1)};
-  };
+  // The parts (one RSSM, or the decoupled motor and sensor RSSMs) share only the embedding and
+  // the actions, so each filters its whole sequence on its own.
   Observed out;
   std::vector<torch::Tensor> feats;
   for (std::size_t i = 0; i < rssms.size(); ++i) {
-    out.post.push_back(stack(posts[i]));
-    out.prior.push_back(stack(priors[i]));
-    feats.push_back(out.post.back().feat());
-    const State& p = out.post.back();
-    out.flat_post.parts.push_back({p.mean.flatten(0, 1), p.std.flatten(0, 1), p.stoch.flatten(0, 1), p.deter.flatten(0, 1)});
+    auto [post, prior] = rssms[i]->observe_sequence(embed, action_part(cfg, rssms.size(), i, action));
+    out.post.push_back(post);
+    out.prior.push_back(prior);
+    feats.push_back(post.feat());
+    out.flat_post.parts.push_back({post.mean.flatten(0, 1), post.std.flatten(0, 1), post.stoch.flatten(0, 1), post.deter.flatten(0, 1)});
   }
   out.post_feat = feats.size() == 1 ? feats[0] : torch::cat(feats, -1);
   return out;
@@ -288,6 +309,52 @@ WorldModelImpl::Loss WorldModelImpl::loss(const torch::Tensor& images, const tor
   // Free nats clamp the batch-and-time mean KL (V-MAIL / Dreamer v1).
   l.total = cfg.kl_scale * torch::clamp_min(kl, cfg.free_nats) + l.recon;
   return l;
+}
+
+double dense_flops_per_row(const torch::nn::Module& module) {
+  double f = 0;
+  for (const auto& p : module.parameters())
+    if (p.dim() == 2) f += 2.0 * p.numel();
+  return f;
+}
+
+double WorldModelImpl::encoder_flops(long n) const {
+  double f = 0;
+  long size = 64;
+  for (const auto& m : encoder->convs->children())
+    if (const auto* conv = m->as<torch::nn::Conv2d>()) {
+      const auto& w = conv->weight;  // [out, in, k, k]
+      size = (size - w.size(2)) / 2 + 1;
+      f += 2.0 * w.numel() * size * size;
+    }
+  if (!encoder->proj.is_empty()) f += 2.0 * encoder->proj->weight.numel();
+  return f * n;
+}
+
+double WorldModelImpl::decoder_flops(long n) const {
+  double f = 2.0 * decoder->fc->weight.numel();
+  long size = 1;
+  for (const auto& m : decoder->deconvs->children())
+    if (const auto* deconv = m->as<torch::nn::ConvTranspose2d>()) {
+      const auto& w = deconv->weight;  // [in, out, k, k]: every input pixel scatters in x out x k x k products
+      f += 2.0 * w.numel() * size * size;
+      size = (size - 1) * 2 + w.size(2);
+    }
+  return f * n;
+}
+
+double WorldModelImpl::img_step_flops(long n) const {
+  double f = 0;
+  for (const auto& r : rssms)
+    f += 2.0 * (r->img_in->weight.numel() + r->cell->weight_ih.numel() + r->cell->weight_hh.numel() + r->img_out->weight.numel() +
+                r->img_dist->weight.numel());
+  return f * n;
+}
+
+double WorldModelImpl::obs_step_flops(long n) const {
+  double f = 0;
+  for (const auto& r : rssms) f += 2.0 * (r->obs_out->weight.numel() + r->obs_dist->weight.numel());
+  return f * n + img_step_flops(n);
 }
 
 }  // namespace sb::agents::wm

@@ -65,6 +65,10 @@ struct RssmImpl : torch::nn::Module {
   // `sample` false takes the Gaussians' means (deterministic filtering for evaluation).
   State img_step(const State& prev, const torch::Tensor& action, bool sample = true);  // prior
   std::pair<State, State> obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample = true);  // (post, prior)
+  // obs_step over a whole sequence, embed [B, T, E], action [B, T, A], from zeros: the same
+  // maths, with the action's and the embedding's input layers applied to all T steps in one
+  // product each (fewer, larger ops). Returns (post, prior) with tensors [B, T, ...].
+  std::pair<State, State> observe_sequence(const torch::Tensor& embed, const torch::Tensor& action);
   int stoch, deter, hidden;
   torch::nn::Linear img_in{nullptr}, img_out{nullptr}, img_dist{nullptr}, obs_out{nullptr}, obs_dist{nullptr};
   torch::nn::GRUCell cell{nullptr};
@@ -105,12 +109,21 @@ struct WorldModelImpl : torch::nn::Module {
   };
   Loss loss(const torch::Tensor& images, const torch::Tensor& action);
 
+  // Analytic forward FLOPs (2 per multiply-add) of n images or n latent rows.
+  double encoder_flops(long n) const;
+  double decoder_flops(long n) const;
+  double img_step_flops(long n) const;  // prior step, all parts
+  double obs_step_flops(long n) const;  // prior + posterior step, all parts
+
   WorldModelConfig cfg;
   ConvEncoder encoder{nullptr};
   ConvDecoder decoder{nullptr};
   std::vector<Rssm> rssms;
 };
 TORCH_MODULE(WorldModel);
+
+// FLOPs per input row of a module made of Linear layers (2 per multiply-add of every weight matrix).
+double dense_flops_per_row(const torch::nn::Module& module);
 
 // Keras-style init (glorot uniform weights, zero biases), as Dreamer and V-MAIL use.
 void glorot_init(torch::nn::Module& module);
