@@ -4,6 +4,36 @@
 
 namespace sb::agents::nn {
 
+namespace {
+thread_local bool bf16_matmul = false;
+torch::Tensor bf16(const torch::Tensor& t) { return t.to(torch::kBFloat16); }
+}  // namespace
+
+Bf16MatmulScope::Bf16MatmulScope(bool on) : prev_(bf16_matmul) { bf16_matmul = on; }
+Bf16MatmulScope::~Bf16MatmulScope() { bf16_matmul = prev_; }
+bool Bf16MatmulScope::active() { return bf16_matmul; }
+
+torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
+  if (!bf16_matmul) return torch::nn::functional::linear(x, w, b);
+  return torch::nn::functional::linear(bf16(x), bf16(w), b.defined() ? bf16(b) : b).to(torch::kFloat);
+}
+
+torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const torch::Tensor& w) {
+  if (!bf16_matmul) return torch::baddbmm(bias, x, w);
+  return torch::baddbmm(bf16(bias), bf16(x), bf16(w)).to(torch::kFloat);
+}
+
+torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x) {
+  for (const auto& m : net->children()) {
+    if (const auto* l = m->as<torch::nn::Linear>()) x = linear(x, l->weight, l->bias);
+    else if (m->as<torch::nn::ELU>()) x = torch::elu(x);
+    else if (m->as<torch::nn::ReLU>()) x = torch::relu(x);
+    else if (m->as<torch::nn::Tanh>()) x = torch::tanh(x);
+    else throw std::logic_error("mlp_forward: unexpected module " + m->name());
+  }
+  return x;
+}
+
 torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act) {
   torch::nn::Sequential seq;
   int width = in;

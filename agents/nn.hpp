@@ -19,6 +19,29 @@ enum class Act { kReLU, kELU, kTanh };
 // Linear layers with `act` between them (none after the last).
 torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act);
 
+// Mixed precision for dense layers: inside a Bf16MatmulScope(true) on this thread, linear(),
+// mlp_forward() and the modules built on them compute their matrix products in bfloat16 (fp32
+// accumulation; inputs, weights and outputs stay fp32 around the product, so activations,
+// recurrent states, losses and the optimiser are fp32). Scopes nest; the default is fp32.
+class Bf16MatmulScope {
+ public:
+  explicit Bf16MatmulScope(bool on);
+  ~Bf16MatmulScope();
+  Bf16MatmulScope(const Bf16MatmulScope&) = delete;
+  Bf16MatmulScope& operator=(const Bf16MatmulScope&) = delete;
+  static bool active();
+
+ private:
+  bool prev_;
+};
+
+// x W^T + b (W [out, in]), in the precision of the current scope; an undefined b is no bias.
+torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+// bias + x W (batched, W [n, in, out]), the same way.
+torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const torch::Tensor& w);
+// Runs an mlp() Sequential (Linear and activation modules) with its Linear layers through linear().
+torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x);
+
 // A rendered image as a uint8 tensor [H, W, 3] (a copy: the image may go away).
 torch::Tensor image_tensor(const sim::Image& image);
 

@@ -47,12 +47,16 @@ struct LoopState {
   double last_eval = NAN;
   std::map<std::string, double> accum;  // train scalars since the last train.csv row
   long accum_count = 0;
+  // Training episodes finished since the last train.csv row: summed return and final view error.
+  double episode_return_sum = 0.0, episode_view_error_sum = 0.0;
+  long episode_count = 0;
 
   json to_json() const {
     return {{"env_steps", env_steps},     {"episodes", episodes},       {"updates", updates},         {"next_train", next_train},
             {"next_eval", next_eval},     {"next_ckpt", next_ckpt},     {"next_log", next_log},       {"eval_rows", eval_rows},
             {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"wall_s", wall_s},           {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
-            {"accum", accum},             {"accum_count", accum_count}};
+            {"accum", accum},             {"accum_count", accum_count}, {"episode_return_sum", episode_return_sum},
+            {"episode_view_error_sum", episode_view_error_sum},           {"episode_count", episode_count}};
   }
   static LoopState from_json(const json& j) {
     LoopState s;
@@ -70,6 +74,9 @@ struct LoopState {
     s.last_eval = j.at("last_eval").is_null() ? NAN : j.at("last_eval").get<double>();
     s.accum = j.at("accum").get<std::map<std::string, double>>();
     s.accum_count = j.at("accum_count");
+    s.episode_return_sum = j.value("episode_return_sum", 0.0);  // absent in checkpoints made before these columns
+    s.episode_view_error_sum = j.value("episode_view_error_sum", 0.0);
+    s.episode_count = j.value("episode_count", 0L);
     return s;
   }
 };
@@ -345,16 +352,27 @@ void run_training(const RunRequest& req) {
     const double now = wall();
     const double sps = (st.env_steps - rate_steps) / std::max(1e-9, now - rate_wall);
     const double ups = (st.updates - rate_updates) / std::max(1e-9, now - rate_wall);
+    // The training episodes' own return and final camera error (the stochastic policy, with
+    // exploration noise), next to the deterministic evaluations of eval.csv.
+    const std::string ep_return = st.episode_count ? fmt(st.episode_return_sum / st.episode_count) : "";
+    const std::string ep_error = st.episode_count ? fmt(st.episode_view_error_sum / st.episode_count) : "";
     if (!train_csv.is_open()) {
-      std::vector<std::string> header = {"env_step", "wall_s", "updates", "env_steps_per_s", "updates_per_s"};
+      std::vector<std::string> header = {"env_step", "wall_s", "updates", "env_steps_per_s", "updates_per_s", "train_return", "train_view_error"};
       for (const auto& [k, v] : st.accum) header.push_back(k);
       train_csv.open(dir / "train.csv", header, 0);
     }
     std::vector<std::string> row = {std::to_string(st.env_steps), fmt(now), std::to_string(st.updates), fmt(sps), fmt(ups)};
     for (std::size_t i = 5; i < train_csv.header().size(); ++i) {
-      const auto it = st.accum.find(train_csv.header()[i]);
+      const std::string& key = train_csv.header()[i];
+      if (key == "train_return" || key == "train_view_error") {
+        row.push_back(key == "train_return" ? ep_return : ep_error);
+        continue;
+      }
+      const auto it = st.accum.find(key);
       row.push_back(it == st.accum.end() ? "" : fmt(it->second / st.accum_count));
     }
+    st.episode_return_sum = st.episode_view_error_sum = 0.0;
+    st.episode_count = 0;
     train_csv.row(row);
     st.train_rows = train_csv.rows();
     st.accum.clear();
@@ -367,12 +385,14 @@ void run_training(const RunRequest& req) {
   while (st.env_steps < total) {
     sim::Observation obs = env.reset(train_episode_seed(seed, st.episodes));
     learner->begin_episode(obs, false);
+    double episode_return = 0.0;
     for (;;) {
       const int before = env.control_steps();
       const sim::Action action = learner->act(obs, false);
       const sim::Step step = env.step(action);
       learner->observe(obs, action, step);
       obs = step.obs;
+      episode_return += step.reward;
       st.env_steps += env.control_steps() - before;
       while (st.env_steps >= st.next_train) {
         const agents::Scalars stats = learner->train(updates_per_train, {st.env_steps, total});
@@ -391,6 +411,9 @@ void run_training(const RunRequest& req) {
       if (step.terminated || step.truncated || st.env_steps >= total) break;
     }
     ++st.episodes;
+    st.episode_return_sum += episode_return;
+    st.episode_view_error_sum += sim::viewpoint_error(obs.camera);
+    ++st.episode_count;
     if (st.env_steps >= st.next_eval || st.env_steps >= total) do_eval();
     if (st.env_steps >= st.next_ckpt || st.env_steps >= total) {
       st.wall_s = wall();

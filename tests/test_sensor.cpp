@@ -167,11 +167,29 @@ TEST(Discriminator, BatchedHeadsMatchOneAtATimeAndPenaltyIsDifferentiable) {
   const torch::Tensor all = d->logits_all(x);
   ASSERT_EQ(all.sizes(), (std::vector<long>{4, 5}));
   for (long h = 0; h < 4; ++h) EXPECT_TRUE(torch::allclose(d->logits(x, {h})[0], all[h], 1e-5, 1e-6));
-  const torch::Tensor gp = agents::sensor::parameter_gradient_penalty(d, torch::randn({6, 7}), torch::randn({5, 7}), {1, 3});
+  const torch::Tensor gp = agents::sensor::parameter_gradient_penalty(d, torch::randn({6, 7}), torch::randn({5, 7}), {1, 3}).penalty;
   const auto g = torch::autograd::grad({gp}, d->head_parameters(1), {}, true, false, true);
   EXPECT_TRUE(g[0].defined() && g[0].abs().sum().item<double>() > 0);  // second order reaches the head
   const auto dropped = torch::autograd::grad({gp}, d->head_parameters(0), {}, true, false, true);
   EXPECT_FALSE(dropped[0].defined() && dropped[0].abs().sum().item<double>() > 0);  // a dropped head is untouched
+}
+
+// V-MAIL mixes every policy pair with an expert pair drawn with replacement; "min" keeps
+// min(#policy, #expert) of each. Each mix lies on the segment from its policy row to an expert row.
+TEST(Discriminator, PenaltyMixesEveryPolicyPairWithAnExpertPair) {
+  const torch::Tensor policy = torch::arange(6, torch::kFloat).unsqueeze(1) * 10 + 100;  // 100, 110, ..., 150
+  const torch::Tensor expert = torch::tensor({{0.0f}, {1.0f}});
+  const torch::Tensor all = agents::sensor::gradient_penalty_mixes(policy, expert, true);
+  ASSERT_EQ(all.size(0), 6);
+  for (long i = 0; i < 6; ++i) {
+    const double m = all[i][0].item<double>(), p = policy[i][0].item<double>();
+    EXPECT_TRUE(m <= p + 1e-4 && m >= 0) << i;  // between this row's policy value and an expert value
+  }
+  EXPECT_EQ(agents::sensor::gradient_penalty_mixes(policy, expert, false).size(0), 2);
+  agents::sensor::Ensemble d(2, 1, 8, 1);
+  const auto gp = agents::sensor::parameter_gradient_penalty(d, policy, expert, {0, 1}, true);
+  EXPECT_GT(gp.grad_norm, 0.0);
+  EXPECT_TRUE(std::isfinite(gp.penalty.item<double>()));
 }
 
 namespace {
@@ -224,7 +242,12 @@ TEST(SensorAgent, GradientsGoOnlyWhereTheyBelong) {
     EXPECT_FALSE(reach["critic"]["policy"]);
     EXPECT_FALSE(reach["critic"]["rssm"]);
     EXPECT_FALSE(reach["critic"]["discriminator"]);
+    // Dreamer's stop-gradient on the actor's input: a_1 depends on a_0 only through the model.
+    EXPECT_FALSE(reach["actor_input"]["first_action"]);
   }
+  agents::LearnerContext through = smoke_context("sensor");
+  through.config["actor_input_grad"] = true;
+  EXPECT_TRUE(agents::sensor_gradient_reach(through)["actor_input"]["first_action"]);
 }
 
 // A fresh camera policy must leave the camera where the run starts it (mode exactly 0, samples
@@ -233,10 +256,11 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
   sim::Observation obs;
   obs.image = {64, 64, std::vector<std::uint8_t>(64 * 64 * 3, 90)};
   obs.proprio.assign(24, 0.0);
-  const auto camera_action_spread = [&](const std::string& method, double init_std, bool deterministic) {
+  const auto camera_action_spread = [&](const std::string& method, double init_std, bool deterministic, nlohmann::json extra = {}) {
     agents::LearnerContext ctx = smoke_context(method);
     ctx.config["prefill"] = 0;
     ctx.config["sensor_init_std"] = init_std;
+    if (!extra.is_null()) ctx.config.merge_patch(extra);
     auto learner = bench::find_method(method).make(ctx);
     learner->begin_episode(obs, deterministic);
     double sum_sq = 0;
@@ -253,6 +277,13 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
     EXPECT_LT(camera_action_spread(method, 0.1, false), 0.3);
     // Dreamer's init (std 5) saturates the tanh: most samples sit near +-1.
     EXPECT_GT(camera_action_spread(method, 0.0, false), 0.7);
+    // The camera's exploration noise is its own setting: 0 leaves only the policy's tiny std,
+    // 0.5 dominates it; the motor noise does not touch the camera.
+    EXPECT_LT(camera_action_spread(method, 1e-3, false, {{"sensor_expl_noise", 0.0}, {"expl_noise", 0.5}}), 0.01);
+    EXPECT_GT(camera_action_spread(method, 1e-3, false, {{"sensor_expl_noise", 0.5}, {"expl_noise", 0.0}}), 0.3);
+    // The prefill's camera actions scale with prefill_sensor_scale (0: the camera stays still).
+    EXPECT_EQ(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 0.0}}), 0.0);
+    EXPECT_GT(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 1.0}}), 0.4);
   }
 }
 
@@ -284,6 +315,19 @@ TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
     ASSERT_EQ(rows.size(), 4u);
     for (std::size_t r = 1; r < rows.size(); ++r) EXPECT_TRUE(std::isfinite(std::stod(rows[r][2])));
     EXPECT_EQ(bench::read_json_file(req.dir / "status.json")["state"], "finished");
+    {  // every method's train.csv has the training episodes' return and camera error
+      const auto train = bench::read_csv(req.dir / "train.csv");
+      ASSERT_GE(train.size(), 2u);
+      for (const char* key : {"train_return", "train_view_error"}) {
+        const auto col = std::find(train[0].begin(), train[0].end(), key);
+        ASSERT_NE(col, train[0].end()) << key;
+        EXPECT_TRUE(std::isfinite(std::stod(train.back()[col - train[0].begin()]))) << key;
+      }
+      if (m.name == "sensor") {  // and the model-based actors' std
+        for (const char* key : {"motor_std", "sensor_std", "gp_grad_norm"})
+          EXPECT_NE(std::find(train[0].begin(), train[0].end(), key), train[0].end()) << key;
+      }
+    }
     if (m.name == "sensor" || m.name == "vmail") {  // the camera-gradient probe: active cameras only
       const auto train = bench::read_csv(req.dir / "train.csv");
       ASSERT_GE(train.size(), 2u);

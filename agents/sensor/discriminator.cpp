@@ -1,5 +1,7 @@
 #include "agents/sensor/discriminator.hpp"
 
+#include "agents/nn.hpp"
+
 namespace sb::agents::sensor {
 
 EnsembleImpl::EnsembleImpl(int heads, int in, int hidden, int layers) : n_heads(heads), n_layers(layers + 1) {
@@ -26,7 +28,7 @@ torch::Tensor EnsembleImpl::logits(const torch::Tensor& x, const std::vector<lon
   for (int l = 0; l < n_layers; ++l) {
     std::vector<torch::Tensor> ws, bs;
     for (long k : heads) ws.push_back(weights[k][l]), bs.push_back(biases[k][l]);
-    h = torch::baddbmm(torch::stack(bs), h, torch::stack(ws));
+    h = nn::baddbmm(torch::stack(bs), h, torch::stack(ws));
     if (l + 1 < n_layers) h = torch::elu(h);
   }
   return h.squeeze(-1);
@@ -44,26 +46,39 @@ std::vector<torch::Tensor> EnsembleImpl::head_parameters(long head) const {
   return p;
 }
 
-torch::Tensor parameter_gradient_penalty(Ensemble& d, const torch::Tensor& policy_in, const torch::Tensor& expert_in, const std::vector<long>& heads) {
-  const long m = std::min(policy_in.size(0), expert_in.size(0));
-  const torch::Tensor pi = policy_in.index_select(0, torch::randperm(policy_in.size(0), torch::kLong).narrow(0, 0, m));
-  const torch::Tensor ex = expert_in.index_select(0, torch::randperm(expert_in.size(0), torch::kLong).narrow(0, 0, m));
-  const torch::Tensor alpha = torch::rand({m, 1});
-  const torch::Tensor mix = alpha * pi + (1 - alpha) * ex;
-  const torch::Tensor out = d->logits(mix, heads);  // [heads, m]
-  torch::Tensor penalty = torch::zeros({});
+torch::Tensor gradient_penalty_mixes(const torch::Tensor& policy_in, const torch::Tensor& expert_in, bool mix_all) {
+  torch::Tensor pi, ex;
+  if (mix_all) {
+    pi = policy_in;
+    ex = expert_in.index_select(0, torch::randint(expert_in.size(0), {policy_in.size(0)}, torch::kLong));
+  } else {
+    const long m = std::min(policy_in.size(0), expert_in.size(0));
+    pi = policy_in.index_select(0, torch::randperm(policy_in.size(0), torch::kLong).narrow(0, 0, m));
+    ex = expert_in.index_select(0, torch::randperm(expert_in.size(0), torch::kLong).narrow(0, 0, m));
+  }
+  const torch::Tensor alpha = torch::rand({pi.size(0), 1});
+  return alpha * pi + (1 - alpha) * ex;
+}
+
+GradientPenalty parameter_gradient_penalty(Ensemble& d, const torch::Tensor& policy_in, const torch::Tensor& expert_in,
+                                           const std::vector<long>& heads, bool mix_all) {
+  const torch::Tensor out = d->logits(gradient_penalty_mixes(policy_in, expert_in, mix_all), heads);  // [heads, m]
   std::vector<torch::Tensor> params;
   for (long h : heads)
     for (auto& p : d->head_parameters(h)) params.push_back(p);
   // One backward pass for all heads: head k's logits depend only on head k's parameters.
   const auto grads = torch::autograd::grad({out.mean(1).sum()}, params, {}, /*retain_graph=*/true, /*create_graph=*/true);
   const std::size_t per_head = params.size() / heads.size();
+  GradientPenalty gp;
+  gp.penalty = torch::zeros({});
   for (std::size_t k = 0; k < heads.size(); ++k) {
     torch::Tensor sq = torch::zeros({});
     for (std::size_t i = 0; i < per_head; ++i) sq = sq + grads[k * per_head + i].pow(2).sum();
-    penalty = penalty + (sq.sqrt() - 1).pow(2);
+    const torch::Tensor norm = sq.sqrt();
+    gp.penalty = gp.penalty + (norm - 1).pow(2);
+    gp.grad_norm += norm.item<double>() / heads.size();
   }
-  return penalty;
+  return gp;
 }
 
 }  // namespace sb::agents::sensor

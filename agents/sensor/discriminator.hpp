@@ -24,7 +24,15 @@ TORCH_MODULE(Ensemble);
 // V-MAIL's penalty: for random convex mixes of policy and expert inputs, the L2 norm of the
 // gradient of mean(logit) with respect to each selected head's *parameters*, pushed toward 1:
 // sum over heads of (||grad||_2 - 1)^2. Built with create_graph so it can be minimised.
-torch::Tensor parameter_gradient_penalty(Ensemble& d, const torch::Tensor& policy_in, const torch::Tensor& expert_in,
-                                         const std::vector<long>& heads);
+// `mix_all`: every policy input is mixed with an expert input drawn with replacement (V-MAIL);
+// otherwise min(#policy, #expert) of each, without replacement.
+// The penalty's inputs: alpha p + (1 - alpha) e per pair, alpha ~ U(0, 1) per row.
+torch::Tensor gradient_penalty_mixes(const torch::Tensor& policy_in, const torch::Tensor& expert_in, bool mix_all);
+struct GradientPenalty {
+  torch::Tensor penalty;
+  double grad_norm = 0;  // mean over the heads of ||grad||_2
+};
+GradientPenalty parameter_gradient_penalty(Ensemble& d, const torch::Tensor& policy_in, const torch::Tensor& expert_in,
+                                           const std::vector<long>& heads, bool mix_all = true);
 
 }  // namespace sb::agents::sensor

@@ -46,6 +46,12 @@ struct SensorConfig {
   int actor_units = 400, actor_layers = 4, critic_units = 400, critic_layers = 3;
   int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
   long prefill = 5000;          // env steps of uniform random actions before training
+  // Camera actions during the prefill: uniform in [-s, s] per axis. 1 random-walks d to the range
+  // ends (inside the torso at d = 0, a dot at 10) in nearly every early episode; 0 keeps the
+  // camera at the start view.
+  double prefill_sensor_scale = 1.0;
+  // Exploration noise on the camera dimensions; < 0: the same as expl_noise (on the motor ones).
+  double sensor_expl_noise = -1.0;
   // Which action dimensions D sees next to the latent feature: "all" = concat(a^z, a^c) with
   // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
   // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
@@ -64,6 +70,16 @@ struct SensorConfig {
   // The camera-gradient probe (cam_grad_* in train.csv), once per train() call; a diagnostic
   // that costs about half an update, so off when profiling.
   bool camera_probe = true;
+  // The dense layers' matrix products (RSSM, actors, critic, discriminators) in bfloat16 during
+  // updates (nn::Bf16MatmulScope); acting and the gradient penalty stay fp32. The conv stacks
+  // have their own switch, world_model.bf16.
+  bool bf16_matmul = false;
+  // Gradient-penalty mixes: "all" = every policy pair, each with an expert pair resampled with
+  // replacement (V-MAIL); "min" = min(#policy, #expert) pairs of each, without replacement.
+  std::string gp_mix = "all";
+  // The actor's input in imagination: false = stop_gradient(feature) (Dreamer, V-MAIL); true =
+  // the gradient also flows through the actor's input back along the imagined trajectory.
+  bool actor_input_grad = false;
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -74,6 +90,9 @@ struct SensorConfig {
     if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
     if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
+    if (gp_mix != "all" && gp_mix != "min") throw std::invalid_argument("config key 'agent.gp_mix' must be all or min");
+    if (!(prefill_sensor_scale >= 0 && prefill_sensor_scale <= 1))
+      throw std::invalid_argument("config key 'agent.prefill_sensor_scale' must be in [0, 1]");
     if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
       throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
   }
@@ -82,7 +101,8 @@ struct SensorConfig {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe)
+                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
+                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad)
 
 SensorConfig parse_sensor_config(const json& j) {
   SensorConfig c = j.get<SensorConfig>();
@@ -96,6 +116,7 @@ struct ActionHeadImpl : torch::nn::Module {
   torch::nn::Sequential net{nullptr};
   int dims;
   torch::Tensor std_offset, mean_bound;  // [dims]; derived from the config, so not part of the checkpoint
+  torch::Tensor last_std;                // [dims]: mean pre-tanh std of the last stochastic call (for logs)
   ActionHeadImpl(int in, int units, int layers, int dims_) : dims(dims_) {
     net = register_module("net", nn::mlp(in, std::vector<int>(layers, units), 2 * dims, nn::Act::kELU));
     std_offset = torch::full({dims}, std::log(std::exp(5.0) - 1.0));
@@ -115,10 +136,11 @@ struct ActionHeadImpl : torch::nn::Module {
   }
   // Reparameterised sample (stochastic) or the mode tanh(mean) (deterministic).
   torch::Tensor forward(const torch::Tensor& x, bool deterministic) {
-    auto out = net->forward(x).chunk(2, -1);
+    auto out = nn::mlp_forward(net, x).chunk(2, -1);
     const torch::Tensor mean = mean_bound * torch::tanh(out[0] / mean_bound);
     if (deterministic) return torch::tanh(mean);
     const torch::Tensor std = torch::softplus(out[1] + std_offset) + 1e-4;
+    last_std = std.detach().mean(0);
     return torch::tanh(mean + std * torch::randn_like(std));
   }
 };
@@ -156,12 +178,17 @@ struct PolicyImpl : torch::nn::Module {
     if (separate) pi_c->bound_mean(0, sensor, bound);
     else pi->bound_mean(motor, sensor, bound);
   }
+  // Mean pre-tanh std of the motor and the camera dimensions in the last stochastic pass.
+  std::pair<double, double> last_std() const {
+    if (separate) return {pi_z->last_std.mean().item<double>(), active ? pi_c->last_std.mean().item<double>() : 0.0};
+    return {pi->last_std.narrow(0, 0, motor).mean().item<double>(), active ? pi->last_std.narrow(0, motor, sensor).mean().item<double>() : 0.0};
+  }
   // Full 9-d action (sensor part zero without active sensing).
   torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
     torch::Tensor a_z, a_c;
     if (separate) {
-      a_z = pi_z->forward(g_z->forward(f.narrow(-1, z_range.first, z_range.second)), deterministic);
-      a_c = active ? pi_c->forward(g_c->forward(f.narrow(-1, c_range.first, c_range.second)), deterministic) : torch::Tensor();
+      a_z = pi_z->forward(nn::mlp_forward(g_z, f.narrow(-1, z_range.first, z_range.second)), deterministic);
+      a_c = active ? pi_c->forward(nn::mlp_forward(g_c, f.narrow(-1, c_range.first, c_range.second)), deterministic) : torch::Tensor();
     } else {
       const torch::Tensor a = pi->forward(f, deterministic);
       a_z = a.narrow(-1, 0, motor);
@@ -220,6 +247,8 @@ class SensorAgent final : public Learner {
     critic_opt_ = adamw(critic_->parameters(), cfg_.critic_lr);
     for (int h = 0; h < cfg_.ensemble[0]; ++h) disc_opts_.push_back(adamw(disc_->head_parameters(h), cfg_.disc_lr));
     if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);
+    noise_scale_ = torch::full({1, 9}, cfg_.expl_noise);
+    noise_scale_.narrow(1, 6, 3).fill_(cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise);
   }
 
   void begin_episode(const sim::Observation& first, bool eval) override {
@@ -239,7 +268,7 @@ class SensorAgent final : public Learner {
     if (!deterministic && env_steps_seen_ < cfg_.prefill) {
       for (double& m : a.motor) m = rng_.uniform(-1.0, 1.0);
       if (cfg_.active_sensing)
-        for (double& s : a.sensor) s = rng_.uniform(-1.0, 1.0);
+        for (double& s : a.sensor) s = cfg_.prefill_sensor_scale * rng_.uniform(-1.0, 1.0);
       prev_action_ = action_tensor(a).unsqueeze(0);
       return a;
     }
@@ -251,7 +280,10 @@ class SensorAgent final : public Learner {
     const torch::Tensor embed = model_->encoder->forward(wm::preprocess(pixels));
     state_ = model_->obs_step(state_, prev_action_, embed, nullptr, /*sample=*/!deterministic);
     torch::Tensor action = policy_->forward(state_.feat(), deterministic);
-    if (!deterministic && cfg_.expl_noise > 0) action = (action + cfg_.expl_noise * torch::randn_like(action)).clamp(-1, 1);
+    if (!deterministic) {
+      const double sensor_noise = cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise;
+      if (cfg_.expl_noise > 0 || sensor_noise > 0) action = (action + noise_scale_ * torch::randn_like(action)).clamp(-1, 1);
+    }
     if (!cfg_.active_sensing) action.narrow(-1, 6, 3).zero_();
     prev_action_ = action;
     const float* p = action.data_ptr<float>();
@@ -280,6 +312,7 @@ class SensorAgent final : public Learner {
 
   Scalars train(int updates, const TrainProgress& progress) override {
     if (env_steps_seen_ < cfg_.prefill || agent_.empty() || expert_.empty()) return {};
+    nn::Bf16MatmulScope precision(cfg_.bf16_matmul);
     Scalars sum;
     for (int u = 0; u < updates; ++u)
       for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
@@ -369,8 +402,8 @@ class SensorAgent final : public Learner {
     f["world_model_flops"] = 3 * (model_->encoder_flops(BT) + model_->obs_step_flops(BT) + model_->decoder_flops(BT));
     f["discriminator_flops"] = model_->encoder_flops(BT) + model_->obs_step_flops(BT)                  // expert posteriors
                                + 3 * n2 * d_head * (negatives + expert_pairs)                            // BCE
-                               + 7 * n2 * d_head * std::min(negatives, expert_pairs)                     // gradient penalty
-                               + n2 * d_head * (HN + expert_pairs);                                      // logged D outputs
+                               + 7 * n2 * d_head * (cfg_.gp_mix == "all" ? negatives : std::min(negatives, expert_pairs))  // penalty
+                               + (cfg_.disc_negatives == "imagined" ? n2 * d_head * expert_pairs : 0.0);  // logged d_replay
     const double boot_rows = cfg_.bootstrap ? (H + 1 - std::min<double>(cfg_.return_k, H)) * N : 0.0;
     f["actor_critic_flops"] = 3 * HN * policy + 2 * (model_->img_step_flops(HN) + n1 * d_head * HN + critic * boot_rows)  // actor
                               + 3 * critic * HN;                                                                     // critic
@@ -491,7 +524,7 @@ class SensorAgent final : public Learner {
     wm::LatentState s = start.detach();
     std::vector<torch::Tensor> feats{s.feat()}, acts;
     for (long h = 0; h < cfg_.horizon; ++h) {
-      const torch::Tensor a = policy_->forward(feats.back(), false);
+      const torch::Tensor a = policy_->forward(cfg_.actor_input_grad ? feats.back() : feats.back().detach(), false);
       acts.push_back(a);
       s = model_->img_step(s, a);
       feats.push_back(s.feat());
@@ -531,6 +564,7 @@ class SensorAgent final : public Learner {
 
   struct DiscLoss {
     torch::Tensor total, bce, gp, expert_logits, policy_logits;
+    double gp_grad_norm = 0;  // mean over heads of ||d mean(logit) / d params|| at the mixes
   };
   DiscLoss discriminator_loss(const torch::Tensor& policy_in, const torch::Tensor& expert_in, const std::vector<long>& heads) {
     DiscLoss l;
@@ -538,7 +572,13 @@ class SensorAgent final : public Learner {
     l.policy_logits = disc_->logits(policy_in, heads);
     l.bce = torch::binary_cross_entropy_with_logits(l.expert_logits, torch::ones_like(l.expert_logits)) +
             torch::binary_cross_entropy_with_logits(l.policy_logits, torch::zeros_like(l.policy_logits));
-    l.gp = cfg_.gp_weight > 0 ? sensor::parameter_gradient_penalty(disc_, policy_in, expert_in, heads) : torch::zeros({});
+    if (cfg_.gp_weight > 0) {
+      const sensor::GradientPenalty gp = sensor::parameter_gradient_penalty(disc_, policy_in, expert_in, heads, cfg_.gp_mix == "all");
+      l.gp = gp.penalty;
+      l.gp_grad_norm = gp.grad_norm;
+    } else {
+      l.gp = torch::zeros({});
+    }
     l.total = l.bce * static_cast<double>(heads.size()) + cfg_.gp_weight * l.gp;  // summed over the selected heads
     return l;
   }
@@ -556,11 +596,11 @@ class SensorAgent final : public Learner {
     // The K-step returns bootstrap from V at steps min(K, H)..H only (all at H when K = H), so
     // the critic runs with gradients on those rows alone; the rest stay zero and are never read.
     const long k0 = std::min<long>(cfg_.return_k, H);
-    l.values = cfg_.bootstrap ? torch::cat({torch::zeros({k0, N}), critic_->forward(im.feat.narrow(0, k0, H + 1 - k0)).squeeze(-1)})
+    l.values = cfg_.bootstrap ? torch::cat({torch::zeros({k0, N}), nn::mlp_forward(critic_, im.feat.narrow(0, k0, H + 1 - k0)).squeeze(-1)})
                               : torch::zeros({H + 1, N});  // [H+1, N]
     const torch::Tensor returns = sensor::k_step_returns(l.return_reward, l.values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
     l.actor = -returns.mean();
-    const torch::Tensor v_pred = critic_->forward(im.feat.narrow(0, 0, H).detach()).squeeze(-1);
+    const torch::Tensor v_pred = nn::mlp_forward(critic_, im.feat.narrow(0, 0, H).detach()).squeeze(-1);
     l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
     return l;
   }
@@ -615,6 +655,9 @@ class SensorAgent final : public Learner {
     t0 = Clock::now();
     const Imagined im = imagine(wl.observed.flat_post);
     const double imagine_ms = ms_since(t0);
+    const auto [motor_std, sensor_std] = policy_->last_std();
+    out["motor_std"] = motor_std;
+    if (cfg_.active_sensing) out["sensor_std"] = sensor_std;
 
     // 3. Discriminators: the selected heads only. d_imagined and d_replay are D's mean output on
     // the imagined pairs and on the agent's replayed posterior pairs, whichever D trains on: a
@@ -634,6 +677,7 @@ class SensorAgent final : public Learner {
       for (long h : heads) clip_and_step(*disc_opts_[h], disc_->head_parameters(h));
       out["d_loss"] = dl.bce.item<double>();
       out["gp"] = dl.gp.item<double>();
+      out["gp_grad_norm"] = dl.gp_grad_norm;
       out["d_expert"] = torch::sigmoid(dl.expert_logits).mean().item<double>();
       const torch::Tensor logits = dl.policy_logits.detach();  // [heads, negatives]
       if (uses_imagined) imagined_logits = logits.narrow(1, 0, imagined_in.size(0));
@@ -696,6 +740,12 @@ class SensorAgent final : public Learner {
       if (cfg_.active_sensing) all_groups["sensor_policy"] = params_of({policy_->g_c.ptr().get(), policy_->pi_c.ptr().get()});
     }
     std::map<std::string, std::map<std::string, bool>> reach;
+    // Whether the second imagined action depends on the first through the actor's input (it
+    // always does through the dynamics' state, which the actor sees stop-gradiented by default).
+    if (im.act.size(0) > 1) {
+      const auto g = torch::autograd::grad({im.act[1].sum()}, {im.first_action}, {}, true, false, true)[0];
+      reach["actor_input"]["first_action"] = g.defined() && g.abs().sum().item<double>() > 0;
+    }
     for (const auto& [name, loss] : std::vector<std::pair<std::string, torch::Tensor>>{
              {"world_model", wl.total}, {"discriminator", dl.total}, {"actor", al.actor}, {"critic", al.critic}})
       for (const auto& [g, params] : all_groups) {
@@ -730,6 +780,7 @@ class SensorAgent final : public Learner {
   std::vector<torch::Tensor> pending_images_, pending_actions_;
   wm::LatentState state_;
   torch::Tensor prev_action_;
+  torch::Tensor noise_scale_;  // [1, 9]: exploration noise per action dimension
   long env_steps_seen_ = 0, iterations_ = 0;
 };
 

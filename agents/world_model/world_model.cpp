@@ -1,5 +1,7 @@
 #include "agents/world_model/world_model.hpp"
 
+#include "agents/nn.hpp"
+
 #include <ATen/autocast_mode.h>
 
 #include <cmath>
@@ -166,17 +168,29 @@ State gaussian_state(const torch::Tensor& stats, const torch::Tensor& deter, boo
 }
 }  // namespace
 
+namespace {
+// GRUCell's update (PyTorch's gate order r, z, n) with its two products through nn::linear.
+torch::Tensor gru_cell(const torch::nn::GRUCell& cell, const torch::Tensor& x, const torch::Tensor& h) {
+  if (!nn::Bf16MatmulScope::active()) return cell->forward(x, h);
+  const auto gi = nn::linear(x, cell->weight_ih, cell->bias_ih).chunk(3, 1), gh = nn::linear(h, cell->weight_hh, cell->bias_hh).chunk(3, 1);
+  const torch::Tensor r = torch::sigmoid(gi[0] + gh[0]), z = torch::sigmoid(gi[1] + gh[1]);
+  const torch::Tensor n = torch::tanh(gi[2] + r * gh[2]);
+  return n + z * (h - n);
+}
+torch::Tensor dense(const torch::nn::Linear& l, const torch::Tensor& x) { return nn::linear(x, l->weight, l->bias); }
+}  // namespace
+
 State RssmImpl::img_step(const State& prev, const torch::Tensor& action, bool sample) {
-  torch::Tensor x = F::elu(img_in->forward(torch::cat({prev.stoch, action}, -1)));
-  const torch::Tensor d = cell->forward(x, prev.deter);
-  x = F::elu(img_out->forward(d));
-  return gaussian_state(img_dist->forward(x), d, sample);
+  torch::Tensor x = F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1)));
+  const torch::Tensor d = gru_cell(cell, x, prev.deter);
+  x = F::elu(dense(img_out, d));
+  return gaussian_state(dense(img_dist, x), d, sample);
 }
 
 std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
   const State prior = img_step(prev, action, sample);
-  const torch::Tensor x = F::elu(obs_out->forward(torch::cat({prior.deter, embed}, -1)));
-  return {gaussian_state(obs_dist->forward(x), prior.deter, sample), prior};
+  const torch::Tensor x = F::elu(dense(obs_out, torch::cat({prior.deter, embed}, -1)));
+  return {gaussian_state(dense(obs_dist, x), prior.deter, sample), prior};
 }
 
 std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, const torch::Tensor& action) {
@@ -184,19 +198,19 @@ std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, c
   // img_in(cat(stoch, a)) = W_s stoch + (W_a a + b) and obs_out(cat(deter, e)) = W_d deter + (W_e e + b):
   // the bracketed halves depend on the data alone, so they are computed for every step at once.
   const torch::Tensor w_in = img_in->weight, w_obs = obs_out->weight;
-  const torch::Tensor w_stoch = w_in.narrow(1, 0, stoch).t(), w_deter = w_obs.narrow(1, 0, deter).t();
-  const torch::Tensor a_in = F::linear(action, w_in.narrow(1, stoch, A), img_in->bias);            // [B, T, hidden]
-  const torch::Tensor e_in = F::linear(embed, w_obs.narrow(1, deter, embed.size(-1)), obs_out->bias);  // [B, T, hidden]
+  const torch::Tensor w_stoch = w_in.narrow(1, 0, stoch), w_deter = w_obs.narrow(1, 0, deter);
+  const torch::Tensor a_in = nn::linear(action, w_in.narrow(1, stoch, A), img_in->bias);            // [B, T, hidden]
+  const torch::Tensor e_in = nn::linear(embed, w_obs.narrow(1, deter, embed.size(-1)), obs_out->bias);  // [B, T, hidden]
   State state = initial(B);
   std::vector<State> posts, priors;
   posts.reserve(T), priors.reserve(T);
   for (long t = 0; t < T; ++t) {
-    torch::Tensor x = F::elu(torch::addmm(a_in.select(1, t), state.stoch, w_stoch));
-    const torch::Tensor d = cell->forward(x, state.deter);
-    x = F::elu(img_out->forward(d));
-    priors.push_back(gaussian_state(img_dist->forward(x), d, true));
-    x = F::elu(torch::addmm(e_in.select(1, t), d, w_deter));
-    state = gaussian_state(obs_dist->forward(x), d, true);
+    torch::Tensor x = F::elu(a_in.select(1, t) + nn::linear(state.stoch, w_stoch, {}));
+    const torch::Tensor d = gru_cell(cell, x, state.deter);
+    x = F::elu(dense(img_out, d));
+    priors.push_back(gaussian_state(dense(img_dist, x), d, true));
+    x = F::elu(e_in.select(1, t) + nn::linear(d, w_deter, {}));
+    state = gaussian_state(dense(obs_dist, x), d, true);
     posts.push_back(state);
   }
   auto stack = [](const std::vector<State>& seq) {
