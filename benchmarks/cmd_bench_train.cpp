@@ -108,13 +108,17 @@ void run_bench_train(const BenchTrainOptions& o) {
   // Acting as the harness collects: one stochastic act() per agent step on fresh renders (the
   // env step itself is not timed; nothing is observed, so the learner's data stay as they were).
   std::vector<double> act_ms;
+  nlohmann::json act_profile;
   {
     sim::Observation obs = env.reset(7);
     learner->begin_episode(obs, false);
-    for (int k = 0; k < o.act_steps; ++k) {
+    for (int k = 0; k < o.act_steps + (o.profile_top > 0); ++k) {
+      const bool profiled = k == o.act_steps;  // with --profile, one more call: profiled, not timed
+      if (profiled) agents::start_op_profile();
       const auto t0 = Clock::now();
       const sim::Action a = learner->act(obs, false);
-      act_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      if (profiled) act_profile = agents::stop_op_profile(o.profile_top);
+      else act_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       const sim::Step st = env.step(a);
       obs = st.obs;
       if (st.terminated || st.truncated) obs = env.reset(8 + k), learner->begin_episode(obs, false);
@@ -137,9 +141,12 @@ void run_bench_train(const BenchTrainOptions& o) {
   }
   std::printf("  %-18s %10.3f ms (median of %d stochastic act() calls)\n", "act", median(act_ms), o.act_steps);
   std::printf("  %-18s %10.1f GFLOP/s (%s GEMM, %d thread(s))\n", "peak", peak, bf16 ? "bf16" : "fp32", o.threads);
-  for (const auto& row : profile)
-    std::printf("  op %-40s %6ld calls %9.2f ms self %9.2f ms total\n", row["op"].get<std::string>().c_str(), row["calls"].get<long>(),
-                row["self_ms"].get<double>(), row["total_ms"].get<double>());
+  for (const auto& [title, rows] : {std::pair<const char*, const nlohmann::json&>{"update", profile}, {"act", act_profile}}) {
+    if (!rows.is_null()) std::printf("  profile of one %s:\n", title);
+    for (const auto& row : rows)
+      std::printf("  op %-40s %6ld calls %9.3f ms self %9.3f ms total\n", row["op"].get<std::string>().c_str(), row["calls"].get<long>(),
+                  row["self_ms"].get<double>(), row["total_ms"].get<double>());
+  }
   if (o.json) {
     nlohmann::json j = {{"method", o.method}, {"env", o.env},          {"preset", o.preset},         {"threads", o.threads},
                         {"iters", o.iters},   {"ms_per_iteration", median(totals)}, {"iteration_runs_ms", totals}};
@@ -153,6 +160,7 @@ void run_bench_train(const BenchTrainOptions& o) {
       if (parts.count(ms_key)) j[k.substr(0, k.size() - 6) + "_gflops"] = f / median(parts[ms_key]) / 1e6;
     }
     if (!profile.is_null()) j["profile"] = profile;
+    if (!act_profile.is_null()) j["act_profile"] = act_profile;
     for (const char* k : {"world_model_ms", "discriminator_ms", "actor_critic_ms"})
       if (!j.contains(k)) j[k] = 0.0;
     if (agent.contains("batch_size")) j["batch_size"] = agent["batch_size"];

@@ -441,4 +441,11 @@ TEST(WorldModel, SequenceFilterMatchesStepByStep) {
     s = model->obs_step(s, action.select(1, t), embed.select(1, t));
     EXPECT_TRUE(torch::allclose(seq.post_feat.select(1, t), s.feat(), 1e-4, 1e-5)) << "step " << t;
   }
+  // The acting filter's posterior (no prior sample) equals obs_step's, means taken.
+  agents::wm::LatentState a = model->initial(2), b = model->initial(2);
+  for (long t = 0; t < 6; ++t) {
+    a = model->obs_step(a, action.select(1, t), embed.select(1, t), nullptr, false);
+    b = model->posterior_step(b, action.select(1, t), embed.select(1, t), false);
+    EXPECT_TRUE(torch::allclose(a.feat(), b.feat(), 1e-5, 1e-6)) << "step " << t;
+  }
 }

@@ -278,7 +278,7 @@ class SensorAgent final : public Learner {
     const sim::Image& img = obs.image;
     const torch::Tensor pixels = torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {1, img.height, img.width, 3}, torch::kUInt8);
     const torch::Tensor embed = model_->encoder->forward(wm::preprocess(pixels));
-    state_ = model_->obs_step(state_, prev_action_, embed, nullptr, /*sample=*/!deterministic);
+    state_ = model_->posterior_step(state_, prev_action_, embed, /*sample=*/!deterministic);
     torch::Tensor action = policy_->forward(state_.feat(), deterministic);
     if (!deterministic) {
       const double sensor_noise = cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise;

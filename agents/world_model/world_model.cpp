@@ -170,7 +170,7 @@ State gaussian_state(const torch::Tensor& stats, const torch::Tensor& deter, boo
 
 namespace {
 // GRUCell's update (PyTorch's gate order r, z, n) with its two products through nn::linear.
-torch::Tensor gru_cell(const torch::nn::GRUCell& cell, const torch::Tensor& x, const torch::Tensor& h) {
+torch::Tensor gru_cell(torch::nn::GRUCell cell, const torch::Tensor& x, const torch::Tensor& h) {
   if (!nn::Bf16MatmulScope::active()) return cell->forward(x, h);
   const auto gi = nn::linear(x, cell->weight_ih, cell->bias_ih).chunk(3, 1), gh = nn::linear(h, cell->weight_hh, cell->bias_hh).chunk(3, 1);
   const torch::Tensor r = torch::sigmoid(gi[0] + gh[0]), z = torch::sigmoid(gi[1] + gh[1]);
@@ -191,6 +191,12 @@ std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tenso
   const State prior = img_step(prev, action, sample);
   const torch::Tensor x = F::elu(dense(obs_out, torch::cat({prior.deter, embed}, -1)));
   return {gaussian_state(dense(obs_dist, x), prior.deter, sample), prior};
+}
+
+State RssmImpl::posterior_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
+  const torch::Tensor x = F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1)));
+  const torch::Tensor d = gru_cell(cell, x, prev.deter);
+  return gaussian_state(dense(obs_dist, F::elu(dense(obs_out, torch::cat({d, embed}, -1)))), d, sample);
 }
 
 std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, const torch::Tensor& action) {
@@ -288,6 +294,13 @@ LatentState WorldModelImpl::obs_step(const LatentState& prev, const torch::Tenso
     post.parts.push_back(po);
     if (prior) prior->parts.push_back(pr);
   }
+  return post;
+}
+
+LatentState WorldModelImpl::posterior_step(const LatentState& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
+  LatentState post;
+  for (std::size_t i = 0; i < rssms.size(); ++i)
+    post.parts.push_back(rssms[i]->posterior_step(prev.parts[i], action_part(cfg, rssms.size(), i, action), embed, sample));
   return post;
 }
 

@@ -65,6 +65,9 @@ struct RssmImpl : torch::nn::Module {
   // `sample` false takes the Gaussians' means (deterministic filtering for evaluation).
   State img_step(const State& prev, const torch::Tensor& action, bool sample = true);  // prior
   std::pair<State, State> obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample = true);  // (post, prior)
+  // The posterior of obs_step alone, for acting: the prior's output head is skipped (only its
+  // GRU state feeds the posterior), so no prior sample is drawn.
+  State posterior_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample);
   // obs_step over a whole sequence, embed [B, T, E], action [B, T, A], from zeros: the same
   // maths, with the action's and the embedding's input layers applied to all T steps in one
   // product each (fewer, larger ops). Returns (post, prior) with tensors [B, T, ...].
@@ -94,6 +97,8 @@ struct WorldModelImpl : torch::nn::Module {
   LatentState img_step(const LatentState& prev, const torch::Tensor& action);
   LatentState obs_step(const LatentState& prev, const torch::Tensor& action, const torch::Tensor& embed, LatentState* prior = nullptr,
                        bool sample = true);
+  // The posterior alone (RssmImpl::posterior_step per part): the acting filter.
+  LatentState posterior_step(const LatentState& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample);
 
   struct Observed {
     torch::Tensor post_feat;           // [B, T, F]
