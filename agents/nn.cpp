@@ -6,7 +6,14 @@ namespace sb::agents::nn {
 
 namespace {
 thread_local bool bf16_matmul = false;
-torch::Tensor bf16(const torch::Tensor& t) { return t.to(torch::kBFloat16); }
+// Products with fewer rows than this stay fp32 even in a bf16 scope: the casts around a small
+// product cost more than the faster product saves (measured: the world model's 8-row filter steps).
+constexpr long kBf16MinRows = 64;
+bool use_bf16(const torch::Tensor& x) { return bf16_matmul && x.numel() / std::max<long>(1, x.size(-1)) >= kBf16MinRows; }
+torch::Tensor bf16(const torch::Tensor& t) { return t.defined() ? t.to(torch::kBFloat16) : t; }
+// One input row without autograd (acting): a matrix-vector product, ~4x faster than a 1-row
+// matrix product on BLAS here.
+bool single_row_inference(const torch::Tensor& x) { return x.dim() == 2 && x.size(0) == 1 && !torch::GradMode::is_enabled(); }
 }  // namespace
 
 Bf16MatmulScope::Bf16MatmulScope(bool on) : prev_(bf16_matmul) { bf16_matmul = on; }
@@ -14,16 +21,22 @@ Bf16MatmulScope::~Bf16MatmulScope() { bf16_matmul = prev_; }
 bool Bf16MatmulScope::active() { return bf16_matmul; }
 
 torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {
-  if (!bf16_matmul) return torch::nn::functional::linear(x, w, b);
-  return torch::nn::functional::linear(bf16(x), bf16(w), b.defined() ? bf16(b) : b).to(torch::kFloat);
+  if (x.scalar_type() == torch::kBFloat16) return torch::nn::functional::linear(x, bf16(w), bf16(b));  // inside a bf16 chain
+  if (use_bf16(x)) return torch::nn::functional::linear(bf16(x), bf16(w), bf16(b)).to(torch::kFloat);
+  if (single_row_inference(x)) return (b.defined() ? torch::addmv(b, w, x[0]) : torch::mv(w, x[0])).unsqueeze(0);
+  return torch::nn::functional::linear(x, w, b);
 }
 
 torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const torch::Tensor& w) {
-  if (!bf16_matmul) return torch::baddbmm(bias, x, w);
-  return torch::baddbmm(bf16(bias), bf16(x), bf16(w)).to(torch::kFloat);
+  if (x.scalar_type() == torch::kBFloat16) return torch::baddbmm(bf16(bias), x, bf16(w));
+  if (!use_bf16(x)) return torch::baddbmm(bias, x, w);
+  return torch::baddbmm(bf16(bias), bf16(x), bf16(w));  // bf16 out: the caller's chain goes on in bf16
 }
 
 torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x) {
+  // In a bf16 scope the whole chain runs in bf16 (one cast in, one out), as autocast would.
+  const bool chain = use_bf16(x);
+  if (chain) x = x.to(torch::kBFloat16);
   for (const auto& m : net->children()) {
     if (const auto* l = m->as<torch::nn::Linear>()) x = linear(x, l->weight, l->bias);
     else if (m->as<torch::nn::ELU>()) x = torch::elu(x);
@@ -31,7 +44,7 @@ torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x) {
     else if (m->as<torch::nn::Tanh>()) x = torch::tanh(x);
     else throw std::logic_error("mlp_forward: unexpected module " + m->name());
   }
-  return x;
+  return chain ? x.to(torch::kFloat) : x;
 }
 
 torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act) {

@@ -20,9 +20,10 @@ enum class Act { kReLU, kELU, kTanh };
 torch::nn::Sequential mlp(int in, const std::vector<int>& hidden, int out, Act act);
 
 // Mixed precision for dense layers: inside a Bf16MatmulScope(true) on this thread, linear(),
-// mlp_forward() and the modules built on them compute their matrix products in bfloat16 (fp32
-// accumulation; inputs, weights and outputs stay fp32 around the product, so activations,
-// recurrent states, losses and the optimiser are fp32). Scopes nest; the default is fp32.
+// baddbmm(), mlp_forward() and the modules built on them compute products of >= 64 rows in
+// bfloat16 (fp32 accumulation; parameters, the optimiser, recurrent states and losses stay fp32;
+// an MLP's hidden activations are bf16 inside the chain, as under autocast). Scopes nest; the
+// default is fp32. Outside autograd, a one-row linear() is a matrix-vector product (acting).
 class Bf16MatmulScope {
  public:
   explicit Bf16MatmulScope(bool on);
@@ -37,7 +38,8 @@ class Bf16MatmulScope {
 
 // x W^T + b (W [out, in]), in the precision of the current scope; an undefined b is no bias.
 torch::Tensor linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
-// bias + x W (batched, W [n, in, out]), the same way.
+// bias + x W (batched, W [n, in, out]), the same way, but a bf16 product returns bf16 (a layer
+// of a chain that the caller converts back at its end).
 torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const torch::Tensor& w);
 // Runs an mlp() Sequential (Linear and activation modules) with its Linear layers through linear().
 torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x);

@@ -28,10 +28,10 @@ torch::Tensor EnsembleImpl::logits(const torch::Tensor& x, const std::vector<lon
   for (int l = 0; l < n_layers; ++l) {
     std::vector<torch::Tensor> ws, bs;
     for (long k : heads) ws.push_back(weights[k][l]), bs.push_back(biases[k][l]);
-    h = nn::baddbmm(torch::stack(bs), h, torch::stack(ws));
+    h = nn::baddbmm(torch::stack(bs), h, torch::stack(ws));  // in a bf16 scope: bf16 from the first layer on
     if (l + 1 < n_layers) h = torch::elu(h);
   }
-  return h.squeeze(-1);
+  return h.squeeze(-1).to(torch::kFloat);
 }
 
 torch::Tensor EnsembleImpl::logits_all(const torch::Tensor& x) {

@@ -88,7 +88,7 @@ torch::Tensor ConvEncoderImpl::forward(torch::Tensor x) {
   if (channels_last) x = x.contiguous(torch::MemoryFormat::ChannelsLast);
   Bf16Autocast autocast(bf16);
   x = convs->forward(x).flatten(1);
-  if (!proj.is_empty()) x = proj->forward(x);
+  if (!proj.is_empty()) x = bf16 ? proj->forward(x) : nn::linear(x, proj->weight, proj->bias);  // autocast needs the module path
   return x.to(torch::kFloat);
 }
 
@@ -171,7 +171,10 @@ State gaussian_state(const torch::Tensor& stats, const torch::Tensor& deter, boo
 namespace {
 // GRUCell's update (PyTorch's gate order r, z, n) with its two products through nn::linear.
 torch::Tensor gru_cell(torch::nn::GRUCell cell, const torch::Tensor& x, const torch::Tensor& h) {
-  if (!nn::Bf16MatmulScope::active()) return cell->forward(x, h);
+  // GRUCell's own kernel, except where nn::linear does better: bf16 products, or one row
+  // without autograd (acting), where its products become matrix-vector ones.
+  const bool one_row = x.size(0) == 1 && !torch::GradMode::is_enabled();
+  if (!nn::Bf16MatmulScope::active() && !one_row) return cell->forward(x, h);
   const auto gi = nn::linear(x, cell->weight_ih, cell->bias_ih).chunk(3, 1), gh = nn::linear(h, cell->weight_hh, cell->bias_hh).chunk(3, 1);
   const torch::Tensor r = torch::sigmoid(gi[0] + gh[0]), z = torch::sigmoid(gi[1] + gh[1]);
   const torch::Tensor n = torch::tanh(gi[2] + r * gh[2]);
