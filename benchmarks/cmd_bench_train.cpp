@@ -128,8 +128,11 @@ void run_bench_train(const BenchTrainOptions& o) {
   if (!o.losses_dir.empty()) write_losses(o.losses_dir, history);
   // Achieved GFLOP/s per phase from the learner's analytic counts, against a GEMM measured here
   // with the same threads and the world model's dtype.
-  const bool bf16 = config["agent"].contains("world_model") && config["agent"]["world_model"].value("bf16", false);
-  const double peak = agents::gemm_peak_gflops(bf16);
+  // The dtype of the products: bf16 where the learner's switches put them there.
+  const bool bf16 = config["agent"].value("bf16_matmul", false) ||
+                    (config["agent"].contains("world_model") && config["agent"]["world_model"].value("bf16", false));
+  const double peak_fp32 = agents::gemm_peak_gflops(false), peak_bf16 = agents::gemm_peak_gflops(true);
+  const double peak = bf16 ? peak_bf16 : peak_fp32;
   const agents::Scalars flops = learner->update_flops();
   const auto& agent = config["agent"];
   std::printf("%s on %s, preset %s, %d thread(s): %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
@@ -140,7 +143,8 @@ void run_bench_train(const BenchTrainOptions& o) {
     else std::printf("  %-18s %10.1f ms  %8.3f GFLOP  %6.2f GFLOP/s\n", k.c_str(), median(v), f->second / 1e9, f->second / median(v) / 1e6);
   }
   std::printf("  %-18s %10.3f ms (median of %d stochastic act() calls)\n", "act", median(act_ms), o.act_steps);
-  std::printf("  %-18s %10.1f GFLOP/s (%s GEMM, %d thread(s))\n", "peak", peak, bf16 ? "bf16" : "fp32", o.threads);
+  std::printf("  %-18s %10.1f GFLOP/s (%s GEMM, %d thread(s); fp32 %.1f, bf16 %.1f)\n", "peak", peak, bf16 ? "bf16" : "fp32", o.threads,
+              peak_fp32, peak_bf16);
   for (const auto& [title, rows] : {std::pair<const char*, const nlohmann::json&>{"update", profile}, {"act", act_profile}}) {
     if (!rows.is_null()) std::printf("  profile of one %s:\n", title);
     for (const auto& row : rows)
@@ -154,6 +158,8 @@ void run_bench_train(const BenchTrainOptions& o) {
     j["act_ms"] = median(act_ms);
     j["peak_gflops"] = peak;
     j["peak_dtype"] = bf16 ? "bf16" : "fp32";
+    j["peak_gflops_fp32"] = peak_fp32;
+    j["peak_gflops_bf16"] = peak_bf16;
     for (const auto& [k, f] : flops) {
       j[k] = f;
       const std::string ms_key = k.substr(0, k.size() - 6) + "_ms";

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "benchmarks/cli_error.hpp"
@@ -233,6 +234,27 @@ TEST(RunLoop, SensorKilledDuringAnEpisodeAppendResumesExactly) {
   std::ofstream(b / "episodes" / "agent-0000000.ep", std::ios::trunc) << "torn";
   EXPECT_EQ(run_binary(with({"--out", b.string(), "--resume", "--set", "run.env_steps=1200"})), 2);
   for (const auto& d : {a, b, demos}) fs::remove_all(d);
+}
+
+// bench-train's JSON: per-phase analytic FLOPs and GFLOP/s, the GEMM roof and the acting cost.
+TEST(BenchTrain, JsonHasPhaseFlopsPeakAndActCost) {
+  const std::string cmd = std::string(SB_BINARY) + " bench-train --method sensor --preset smoke --iters 2 --act-steps 5 --json 2>/dev/null";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out, last;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
+  ASSERT_EQ(::pclose(p), 0) << out;
+  std::istringstream lines(out);
+  for (std::string l; std::getline(lines, l);)
+    if (!l.empty()) last = l;
+  const json j = json::parse(last);
+  for (const char* k : {"ms_per_iteration", "act_ms", "peak_gflops", "peak_gflops_fp32", "peak_gflops_bf16", "world_model_flops",
+                        "discriminator_flops", "actor_critic_flops", "world_model_gflops", "discriminator_gflops", "actor_critic_gflops"}) {
+    ASSERT_TRUE(j.contains(k)) << k;
+    EXPECT_GT(j[k].get<double>(), 0.0) << k;
+  }
+  EXPECT_EQ(j["peak_dtype"], "fp32");  // the smoke preset has no bf16 switch on
 }
 
 TEST(RunLoop, CorruptCheckpointIsAUsageError) {

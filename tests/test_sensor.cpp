@@ -411,6 +411,22 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
   EXPECT_LT(fs::file_size(ck / "agent_state.pt"), 100000u);
 }
 
+// The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.
+TEST(WorldModel, AnalyticFlopsByHand) {
+  agents::wm::WorldModelConfig c;
+  c.depth = 4;
+  c.embed = 32;
+  agents::wm::WorldModel model(c);
+  // Encoder: 3->4 k4 to 31x31, 4->8 k4 to 14x14, 8->8 k4 to 6x6, then 288 -> 32; 2 per multiply-add.
+  EXPECT_DOUBLE_EQ(model->encoder_flops(1), 2.0 * (4 * 3 * 16 * 961 + 8 * 4 * 16 * 196 + 8 * 8 * 16 * 36 + 288 * 32));
+  // Decoder: 230 -> 128, then transposed convs 128->16 k5 on 1x1, 16->8 k5 on 5x5, 8->4 k6 on 13x13, 4->3 k6 on 30x30.
+  EXPECT_DOUBLE_EQ(model->decoder_flops(2), 2 * 2.0 * (230 * 128 + 128 * 16 * 25 + 16 * 8 * 25 * 25 + 8 * 4 * 36 * 169 + 4 * 3 * 36 * 900));
+  // Prior step: img_in (30 + 9 -> 200), GRU (3 x 200 x (200 + 200)), img_out, img_dist; posterior adds obs_out, obs_dist.
+  const double img = 2.0 * (39 * 200 + 600 * 200 + 600 * 200 + 200 * 200 + 200 * 60);
+  EXPECT_DOUBLE_EQ(model->img_step_flops(3), 3 * img);
+  EXPECT_DOUBLE_EQ(model->obs_step_flops(1), img + 2.0 * ((200 + 32) * 200 + 200 * 60));
+}
+
 TEST(WorldModel, DecoderMatchesItsConvTranspose2dModules) {
   // The decoder computes its first layer (on a 1x1 input) as a matrix product and the rest as
   // phase convolutions: it must equal running its own ConvTranspose2d modules.

@@ -140,7 +140,7 @@ struct ActionHeadImpl : torch::nn::Module {
     const torch::Tensor mean = mean_bound * torch::tanh(out[0] / mean_bound);
     if (deterministic) return torch::tanh(mean);
     const torch::Tensor std = torch::softplus(out[1] + std_offset) + 1e-4;
-    last_std = std.detach().mean(0);
+    if (torch::GradMode::is_enabled()) last_std = std.detach().mean(0);  // training passes only, not acting
     return torch::tanh(mean + std * torch::randn_like(std));
   }
 };
