@@ -28,6 +28,7 @@ struct BenchTrainOptions {
   std::vector<std::string> sets;
   std::string losses_dir;  // non-empty: write every iteration's scalars to DIR/losses.csv
   int iters = 3, warmup = 1, threads = 1, act_steps = 200, profile_top = 0;
+  std::uint64_t seed = 0;  // the learner's and LibTorch's seed (the stand-in data stay the same)
   bool json = false;
 };
 
@@ -58,9 +59,9 @@ void run_bench_train(const BenchTrainOptions& o) {
   const std::string view = sim::format_viewpoint(checked_view(o.view));
   std::vector<std::string> sets = o.sets;
   if (method.defaults()["agent"].contains("prefill")) sets.push_back("agent.prefill=0");  // train from the first call
-  nlohmann::json config = resolve_config(method, o.env, view, 0, o.preset, sets);
+  nlohmann::json config = resolve_config(method, o.env, view, o.seed, o.preset, sets);
   agents::set_compute_threads(o.threads);
-  agents::seed_torch(0);
+  agents::seed_torch(o.seed);
 
   // Stand-in data with the real shapes: random-policy episodes as the "expert".
   const fs::path tmp = fs::temp_directory_path() / ("sb-bench-train-" + std::to_string(::getpid()));
@@ -190,6 +191,7 @@ void add_bench_train_command(CLI::App& app) {
   cmd->add_option("--warmup", o->warmup, "untimed iterations first")->capture_default_str()->check(CLI::Range(0, 100));
   cmd->add_option("--threads", o->threads, "compute threads")->capture_default_str()->check(CLI::Range(1, 64));
   cmd->add_flag("--json", o->json, "print one JSON object as the last line");
+  cmd->add_option("--seed", o->seed, "seed of the learner and of LibTorch (the stand-in data do not change)")->capture_default_str();
   cmd->add_option("--act-steps", o->act_steps, "stochastic act() calls timed for act_ms")->capture_default_str()->check(CLI::Range(1, 100000));
   cmd->add_option("--profile", o->profile_top, "profile one more update and print its N costliest ops by self time")->check(CLI::Range(1, 1000));
   cmd->add_option("--losses", o->losses_dir, "write every iteration's losses and timings to DIR/losses.csv");

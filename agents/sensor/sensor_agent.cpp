@@ -20,6 +20,8 @@
 #include "agents/nn.hpp"
 #include "agents/sensor/discriminator.hpp"
 #include "agents/sensor/objectives.hpp"
+#include "agents/sensor/policy.hpp"
+#include "agents/sensor/sensor_config.hpp"
 #include "agents/world_model/world_model.hpp"
 
 namespace sb::agents {
@@ -29,176 +31,9 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-struct SensorConfig {
-  json world_model = wm::to_json(wm::WorldModelConfig{});
-  bool active_sensing = true, separate_actors = true, decoupled = false;
-  std::vector<int> ensemble{5, 3};
-  double eps0 = 0.1;
-  std::string reward = "log";   // "log": log r (SENSOR); "prob": r itself (V-MAIL)
-  bool bootstrap = true;        // value bootstrap at the end of the K-step return
-  int horizon = 15, return_k = 15;
-  double gamma = 0.99;
-  int batch_size = 50, seq_len = 50;
-  double model_lr = 6e-4, disc_lr = 8e-5, actor_lr = 8e-5, critic_lr = 8e-5;
-  double weight_decay = -1;     // < 0: the paper's per task (cheetah 0.001, walker 0)
-  double grad_clip = 100, gp_weight = 1.0, expl_noise = 0.1, min_reward = 1e-6;
-  int actor_units = 400, actor_layers = 4, critic_units = 400, critic_layers = 3;
-  int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
-  long prefill = 5000;          // env steps of uniform random actions before training
-  // Camera actions during the prefill: uniform in [-s, s] per axis. 1 random-walks d to the range
-  // ends (inside the torso at d = 0, a dot at 10) in nearly every early episode; 0 keeps the
-  // camera at the start view.
-  double prefill_sensor_scale = 1.0;
-  // Exploration noise on the camera dimensions; < 0: the same as expl_noise (on the motor ones).
-  double sensor_expl_noise = -1.0;
-  // Which action dimensions D sees next to the latent feature: "all" = concat(a^z, a^c) with
-  // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
-  // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
-  std::string disc_action = "all";
-  // Initial pre-tanh std of the camera actions, which start zero-mean; 0 = Dreamer's init (std 5,
-  // random mean), under which a fresh policy slams the camera to the range limits in a few steps.
-  double sensor_init_std = 0.1;
-  // Bound of the camera actions' pre-tanh mean (Dreamer: 5, where tanh's slope is 1e-4, so a
-  // saturated camera head gets no gradient back; 1 keeps the slope above 0.4).
-  double sensor_mean_bound = 5.0;
-  // D's negatives: "imagined" = the policy's imagined (prior) pairs, as Algorithm 1 and V-MAIL;
-  // "replay" = posterior pairs of the agent's own replayed sequences (DAC-style); "both" = the
-  // two together. A D trained on replay alone calls the imagined pairs expert-like (they lie off
-  // the posterior distribution), so the policy can climb D in imagination only.
-  std::string disc_negatives = "imagined";
-  // The camera-gradient probe (cam_grad_* in train.csv), once per train() call; a diagnostic
-  // that costs about half an update, so off when profiling.
-  bool camera_probe = true;
-  // The dense layers' matrix products (RSSM, actors, critic, discriminators) in bfloat16 during
-  // updates (nn::Bf16MatmulScope); acting and the gradient penalty stay fp32. The conv stacks
-  // have their own switch, world_model.bf16.
-  bool bf16_matmul = false;
-  // Gradient-penalty mixes: "all" = every policy pair, each with an expert pair resampled with
-  // replacement (V-MAIL); "min" = min(#policy, #expert) pairs of each, without replacement.
-  std::string gp_mix = "all";
-  // The actor's input in imagination: false = stop_gradient(feature) (Dreamer, V-MAIL); true =
-  // the gradient also flows through the actor's input back along the imagined trajectory.
-  bool actor_input_grad = false;
-
-  void validate() const {
-    if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
-      throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
-    if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
-    if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
-    if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
-    if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
-    if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
-    if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
-    if (gp_mix != "all" && gp_mix != "min") throw std::invalid_argument("config key 'agent.gp_mix' must be all or min");
-    if (!(prefill_sensor_scale >= 0 && prefill_sensor_scale <= 1))
-      throw std::invalid_argument("config key 'agent.prefill_sensor_scale' must be in [0, 1]");
-    if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
-      throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
-  }
-};
-
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
-                                   horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
-                                   grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
-                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad)
-
-SensorConfig parse_sensor_config(const json& j) {
-  SensorConfig c = j.get<SensorConfig>();
-  c.validate();
-  return c;
-}
-
-// Dreamer's tanh-Normal action head: mean b tanh(m/b), std softplus(s + c) + 1e-4, where the
-// offset c gives each dimension its initial std and b bounds its mean (Dreamer: 5 and 5).
-struct ActionHeadImpl : torch::nn::Module {
-  torch::nn::Sequential net{nullptr};
-  int dims;
-  torch::Tensor std_offset, mean_bound;  // [dims]; derived from the config, so not part of the checkpoint
-  torch::Tensor last_std;                // [dims]: mean pre-tanh std of the last stochastic call (for logs)
-  ActionHeadImpl(int in, int units, int layers, int dims_) : dims(dims_) {
-    net = register_module("net", nn::mlp(in, std::vector<int>(layers, units), 2 * dims, nn::Act::kELU));
-    std_offset = torch::full({dims}, std::log(std::exp(5.0) - 1.0));
-    mean_bound = torch::full({dims}, 5.0);
-  }
-  void bound_mean(int first, int count, double bound) { mean_bound.narrow(0, first, count).fill_(bound); }
-  // Dimensions [first, first + count) start as a zero-mean action with pre-tanh std `init_std`:
-  // their output rows are zeroed, so the initial policy leaves them still up to its noise.
-  void start_still(int first, int count, double init_std) {
-    torch::NoGradGuard no_grad;
-    auto* last = net->ptr(net->size() - 1)->as<torch::nn::Linear>();
-    for (int half : {0, dims}) {
-      last->weight.narrow(0, half + first, count).zero_();
-      last->bias.narrow(0, half + first, count).zero_();
-    }
-    std_offset.narrow(0, first, count).fill_(std::log(std::expm1(init_std - 1e-4)));
-  }
-  // Reparameterised sample (stochastic) or the mode tanh(mean) (deterministic).
-  torch::Tensor forward(const torch::Tensor& x, bool deterministic) {
-    auto out = nn::mlp_forward(net, x).chunk(2, -1);
-    const torch::Tensor mean = mean_bound * torch::tanh(out[0] / mean_bound);
-    if (deterministic) return torch::tanh(mean);
-    const torch::Tensor std = torch::softplus(out[1] + std_offset) + 1e-4;
-    if (torch::GradMode::is_enabled()) last_std = std.detach().mean(0);  // training passes only, not acting
-    return torch::tanh(mean + std * torch::randn_like(std));
-  }
-};
-TORCH_MODULE(ActionHead);
-
-// The policy side: G_z, G_c, pi^z, pi^c (separate actors) or one actor over the feature.
-struct PolicyImpl : torch::nn::Module {
-  bool separate, active, decoupled;
-  int feat = 0, motor = 6, sensor = 3;
-  std::pair<int, int> z_range, c_range;  // feature slices read by G_z and G_c
-  torch::nn::Sequential g_z{nullptr}, g_c{nullptr};
-  ActionHead pi_z{nullptr}, pi_c{nullptr}, pi{nullptr};
-  PolicyImpl(const SensorConfig& c, int feat_dims, std::vector<std::pair<int, int>> parts)
-      : separate(c.separate_actors), active(c.active_sensing), decoupled(c.decoupled), feat(feat_dims) {
-    z_range = decoupled ? parts[0] : std::pair<int, int>{0, feat};
-    c_range = decoupled ? parts[1] : std::pair<int, int>{0, feat};
-    if (separate) {
-      g_z = register_module("g_z", torch::nn::Sequential(torch::nn::Linear(z_range.second, c.state_units), torch::nn::ELU()));
-      pi_z = register_module("pi_z", ActionHead(c.state_units, c.actor_units, c.actor_layers, motor));
-      if (active) {
-        g_c = register_module("g_c", torch::nn::Sequential(torch::nn::Linear(c_range.second, c.state_units), torch::nn::ELU()));
-        pi_c = register_module("pi_c", ActionHead(c.state_units, c.actor_units, c.actor_layers, sensor));
-      }
-    } else {
-      pi = register_module("pi", ActionHead(feat, c.actor_units, c.actor_layers, active ? motor + sensor : motor));
-    }
-  }
-  void start_camera_still(double init_std) {
-    if (!active) return;
-    if (separate) pi_c->start_still(0, sensor, init_std);
-    else pi->start_still(motor, sensor, init_std);
-  }
-  void bound_camera_mean(double bound) {
-    if (!active) return;
-    if (separate) pi_c->bound_mean(0, sensor, bound);
-    else pi->bound_mean(motor, sensor, bound);
-  }
-  // Mean pre-tanh std of the motor and the camera dimensions in the last stochastic pass.
-  std::pair<double, double> last_std() const {
-    if (separate) return {pi_z->last_std.mean().item<double>(), active ? pi_c->last_std.mean().item<double>() : 0.0};
-    return {pi->last_std.narrow(0, 0, motor).mean().item<double>(), active ? pi->last_std.narrow(0, motor, sensor).mean().item<double>() : 0.0};
-  }
-  // Full 9-d action (sensor part zero without active sensing).
-  torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
-    torch::Tensor a_z, a_c;
-    if (separate) {
-      a_z = pi_z->forward(nn::mlp_forward(g_z, f.narrow(-1, z_range.first, z_range.second)), deterministic);
-      a_c = active ? pi_c->forward(nn::mlp_forward(g_c, f.narrow(-1, c_range.first, c_range.second)), deterministic) : torch::Tensor();
-    } else {
-      const torch::Tensor a = pi->forward(f, deterministic);
-      a_z = a.narrow(-1, 0, motor);
-      if (active) a_c = a.narrow(-1, motor, sensor);
-    }
-    if (!active) a_c = torch::zeros({f.size(0), sensor});
-    return torch::cat({a_z, a_c}, -1);
-  }
-};
-TORCH_MODULE(Policy);
+using sensor::Policy;
+using sensor::SensorConfig;
+using sensor::parse_sensor_config;
 
 // Episodes as tensors: images uint8 [T+1, S, S, 3], actions float [T+1, 9].
 struct SeqEpisode {

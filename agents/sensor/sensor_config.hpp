@@ -1,0 +1,95 @@
+// The SENSOR family's `agent` config: every switch, its default and its check. Torch types
+// (through the world model's config): include from .cpp files only.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "agents/world_model/world_model.hpp"
+
+namespace sb::agents::sensor {
+
+struct SensorConfig {
+  nlohmann::json world_model = wm::to_json(wm::WorldModelConfig{});
+  bool active_sensing = true, separate_actors = true, decoupled = false;
+  std::vector<int> ensemble{5, 3};
+  double eps0 = 0.1;
+  std::string reward = "log";   // "log": log r (SENSOR); "prob": r itself (V-MAIL)
+  bool bootstrap = true;        // value bootstrap at the end of the K-step return
+  int horizon = 15, return_k = 15;
+  double gamma = 0.99;
+  int batch_size = 50, seq_len = 50;
+  double model_lr = 6e-4, disc_lr = 8e-5, actor_lr = 8e-5, critic_lr = 8e-5;
+  double weight_decay = -1;     // < 0: the paper's per task (cheetah 0.001, walker 0)
+  double grad_clip = 100, gp_weight = 1.0, expl_noise = 0.1, min_reward = 1e-6;
+  int actor_units = 400, actor_layers = 4, critic_units = 400, critic_layers = 3;
+  int disc_units = 400, disc_layers = 2, state_units = 200;  // state_units: G_z / G_c width
+  long prefill = 5000;          // env steps of uniform random actions before training
+  // Camera actions during the prefill: uniform in [-s, s] per axis. 1 random-walks d to the range
+  // ends (inside the torso at d = 0, a dot at 10) in nearly every early episode; 0 keeps the
+  // camera at the start view.
+  double prefill_sensor_scale = 1.0;
+  // Exploration noise on the camera dimensions; < 0: the same as expl_noise (on the motor ones).
+  double sensor_expl_noise = -1.0;
+  // Which action dimensions D sees next to the latent feature: "all" = concat(a^z, a^c) with
+  // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
+  // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
+  std::string disc_action = "all";
+  // Initial pre-tanh std of the camera actions, which start zero-mean; 0 = Dreamer's init (std 5,
+  // random mean), under which a fresh policy slams the camera to the range limits in a few steps.
+  double sensor_init_std = 0.1;
+  // Bound of the camera actions' pre-tanh mean (Dreamer: 5, where tanh's slope is 1e-4, so a
+  // saturated camera head gets no gradient back; 1 keeps the slope above 0.4).
+  double sensor_mean_bound = 5.0;
+  // D's negatives: "imagined" = the policy's imagined (prior) pairs, as Algorithm 1 and V-MAIL;
+  // "replay" = posterior pairs of the agent's own replayed sequences (DAC-style); "both" = the
+  // two together. A D trained on replay alone calls the imagined pairs expert-like (they lie off
+  // the posterior distribution), so the policy can climb D in imagination only.
+  std::string disc_negatives = "imagined";
+  // The camera-gradient probe (cam_grad_* in train.csv), once per train() call; a diagnostic
+  // that costs about half an update, so off when profiling.
+  bool camera_probe = true;
+  // The dense layers' matrix products (RSSM, actors, critic, discriminators) in bfloat16 during
+  // updates (nn::Bf16MatmulScope), the gradient penalty included; acting stays fp32. The conv stacks
+  // have their own switch, world_model.bf16.
+  bool bf16_matmul = false;
+  // Gradient-penalty mixes: "all" = every policy pair, each with an expert pair resampled with
+  // replacement (V-MAIL); "min" = min(#policy, #expert) pairs of each, without replacement.
+  std::string gp_mix = "all";
+  // The actor's input in imagination: false = stop_gradient(feature) (Dreamer, V-MAIL); true =
+  // the gradient also flows through the actor's input back along the imagined trajectory.
+  bool actor_input_grad = false;
+
+  void validate() const {
+    if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
+      throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
+    if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
+    if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
+    if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
+    if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
+    if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
+    if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
+    if (gp_mix != "all" && gp_mix != "min") throw std::invalid_argument("config key 'agent.gp_mix' must be all or min");
+    if (!(prefill_sensor_scale >= 0 && prefill_sensor_scale <= 1))
+      throw std::invalid_argument("config key 'agent.prefill_sensor_scale' must be in [0, 1]");
+    if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
+      throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
+  }
+};
+
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
+                                   horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
+                                   grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
+                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
+                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad)
+
+inline SensorConfig parse_sensor_config(const nlohmann::json& j) {
+  SensorConfig c = j.get<SensorConfig>();
+  c.validate();
+  return c;
+}
+
+}  // namespace sb::agents::sensor
