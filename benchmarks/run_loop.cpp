@@ -96,6 +96,15 @@ fs::path latest_checkpoint(const fs::path& run_dir) {
   return best;
 }
 
+// Bytes of the regular files under `dir` (what a checkpoint wrote).
+std::uintmax_t directory_bytes(const fs::path& dir) {
+  std::uintmax_t n = 0;
+  if (!dir.empty() && fs::is_directory(dir))
+    for (const auto& e : fs::recursive_directory_iterator(dir))
+      if (e.is_regular_file()) n += e.file_size();
+  return n;
+}
+
 void write_checkpoint(const fs::path& run_dir, const LoopState& state, const agents::Learner& learner) {
   const fs::path root = run_dir / "checkpoints";
   fs::create_directories(root);
@@ -380,6 +389,7 @@ void run_training(const RunRequest& req) {
     rate_wall = now, rate_steps = st.env_steps, rate_updates = st.updates;
   };
 
+  json last_checkpoint;  // what the newest checkpoint cost: env step, seconds, bytes (status.json)
   if (st.env_steps == 0 && st.eval_rows == 0) do_eval();  // the untrained policy, at step 0
   sim::Env env(env_cfg);
   while (st.env_steps < total) {
@@ -417,9 +427,14 @@ void run_training(const RunRequest& req) {
     if (st.env_steps >= st.next_eval || st.env_steps >= total) do_eval();
     if (st.env_steps >= st.next_ckpt || st.env_steps >= total) {
       st.wall_s = wall();
+      const auto t0 = Clock::now();
       write_checkpoint(dir, st, *learner);
+      last_checkpoint = {{"env_steps", st.env_steps},
+                         {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()},
+                         {"bytes", directory_bytes(latest_checkpoint(dir))}};
       while (st.next_ckpt <= st.env_steps) st.next_ckpt += ckpt_every;
-      write_json_file(dir / "status.json", {{"state", "running"}, {"env_steps", st.env_steps}, {"total_env_steps", total}});
+      write_json_file(dir / "status.json",
+                      {{"state", "running"}, {"env_steps", st.env_steps}, {"total_env_steps", total}, {"last_checkpoint", last_checkpoint}});
     }
   }
   progress.finish();
@@ -428,6 +443,7 @@ void run_training(const RunRequest& req) {
                                         {"env_steps", st.env_steps},
                                         {"total_env_steps", total},
                                         {"wall_s", wall()},
+                                        {"last_checkpoint", last_checkpoint},
                                         {"final_return", std::isnan(st.last_eval) ? json() : json(st.last_eval)}});
 }
 
