@@ -18,6 +18,7 @@
 #include "benchmarks/datasets.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/run_loop.hpp"
+#include "sim/viewpoint.hpp"
 #include "tests/learner_checks.hpp"
 #include "tests/test_util.hpp"
 
@@ -116,7 +117,11 @@ TEST(RunLoop, TrivialLearnerOnSmoke) {
   EXPECT_EQ(eval[3][7], "-20");
   const auto train = read_csv(dir / "train.csv");
   EXPECT_GE(train.size(), 4u);
-  EXPECT_EQ(train[0][5], "bias");
+  EXPECT_EQ(train[0][5], "train_return");
+  EXPECT_EQ(train[0][6], "train_view_error");
+  EXPECT_EQ(train[0][7], "bias");
+  // The training episodes' camera never moves here: their final error is the start view's.
+  EXPECT_NEAR(std::stod(train.back()[6]), sb::sim::viewpoint_error(sb::sim::parse_viewpoint("d5a60e-20")), 1e-3);
   const auto camera = read_csv(dir / "camera.csv");
   EXPECT_EQ(camera.size(), 1u + 3u * 51u);  // 3 evaluations x (50 agent steps + the start)
   const json status = read_json_file(dir / "status.json");
