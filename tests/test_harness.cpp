@@ -39,6 +39,32 @@ std::vector<std::vector<std::string>> eval_rows(const fs::path& run) {
   return rows;
 }
 
+// base + extra, for the runs of one test that differ in a few arguments.
+std::vector<std::string> with_args(std::vector<std::string> base, const std::vector<std::string>& extra) {
+  base.insert(base.end(), extra.begin(), extra.end());
+  return base;
+}
+
+// Starts the binary with `args` and SIGKILLs it as soon as `run` holds a complete checkpoint at
+// one of `steps`. Fails the test if that never happened or the run finished first.
+void kill_at_checkpoint(const std::vector<std::string>& args, const fs::path& run, const std::vector<long>& steps, int max_ms) {
+  pid_t pid = 0;
+  run_binary(args, &pid, /*wait=*/false);
+  bool killed = false;
+  for (int i = 0; i < max_ms / 5 && !killed; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    for (long s : steps)
+      if (!killed && fs::exists(run / "checkpoints" / ("step" + std::to_string(s)) / "harness.json")) {
+        ::kill(pid, SIGKILL);
+        killed = true;
+      }
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(killed) << "the run never reached the checkpoint";
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+}
+
 }  // namespace
 
 TEST(Config, LayersDefaultsMethodPresetAndSets) {
@@ -156,28 +182,10 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   const fs::path a = fresh_dir("uninterrupted"), b = fresh_dir("killed");
   const std::vector<std::string> base = {"train", "--method", "sac-state", "--env", "cheetah", "--preset", "smoke", "--seed", "7",
                                          "--threads", "1", "--set", "run.env_steps=3000", "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = base;
-    args.insert(args.end(), extra.begin(), extra.end());
-    return args;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return with_args(base, extra); };
   ASSERT_EQ(run_binary(with({"--out", a.string()})), 0);
-
-  pid_t pid = 0;
-  run_binary(with({"--out", b.string()}), &pid, /*wait=*/false);
   // Kill it with SIGKILL once it has written its second checkpoint.
-  bool killed = false;
-  for (int i = 0; i < 6000 && !killed; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    if (fs::exists(b / "checkpoints" / "step400" / "harness.json") || fs::exists(b / "checkpoints" / "step500" / "harness.json")) {
-      ::kill(pid, SIGKILL);
-      killed = true;
-    }
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(killed) << "the run never reached its second checkpoint";
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  ASSERT_NO_FATAL_FAILURE(kill_at_checkpoint(with({"--out", b.string()}), b, {400, 500}, 30000));
   EXPECT_EQ(read_json_file(b / "status.json")["state"], "running");
   // Without --resume the directory is refused (exit 2); with it the run completes.
   EXPECT_EQ(run_binary(with({"--out", b.string()})), 2);
@@ -201,26 +209,9 @@ TEST(RunLoop, SensorKilledDuringAnEpisodeAppendResumesExactly) {
   sb::test::record_random_demos("walker", demos / "random.h5");
   const std::vector<std::string> base = {"train", "--method", "sensor", "--env", "walker", "--preset", "smoke", "--seed", "3",
                                          "--threads", "1", "--set", "run.env_steps=1000", "--demos", (demos / "random.h5").string(), "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> args = base;
-    args.insert(args.end(), extra.begin(), extra.end());
-    return args;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return with_args(base, extra); };
   ASSERT_EQ(run_binary(with({"--out", a.string()})), 0);
-  pid_t pid = 0;
-  run_binary(with({"--out", b.string()}), &pid, /*wait=*/false);
-  bool killed = false;
-  for (int i = 0; i < 12000 && !killed; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    if (fs::exists(b / "checkpoints" / "step400" / "harness.json")) {
-      ::kill(pid, SIGKILL);
-      killed = true;
-    }
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(killed) << "the run never reached its second checkpoint";
-  ASSERT_TRUE(WIFSIGNALED(status)) << "the run finished before it could be killed";
+  ASSERT_NO_FATAL_FAILURE(kill_at_checkpoint(with({"--out", b.string()}), b, {400}, 60000));
   fs::path ckpt;
   for (const auto& e : fs::directory_iterator(b / "checkpoints")) ckpt = e.path();
   const long covered = std::stol(ckpt.filename().string().substr(4)) / 100;  // smoke episodes are 100 env steps
