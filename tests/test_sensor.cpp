@@ -409,6 +409,17 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
   test::expect_checkpoint_round_trip(cfg, data, ck, {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000, .episode_dir = store});
   EXPECT_TRUE(fs::exists(store / "agent-0000003.ep"));  // 3 warm episodes, then one more after the save
   EXPECT_LT(fs::file_size(ck / "agent_state.pt"), 100000u);
+  // A checkpoint with the replay inside (made without a store, as before the store existed)
+  // resumed into a run with a store: its episodes move into the store, and the next
+  // checkpoint, without images, loads again.
+  const fs::path old_ck = dir / "ck-sensor", migrated = dir / "ck-sensor-migrated-episodes", again = dir / "ck-sensor-again";
+  auto b = bench::make_learner(cfg, data, migrated);
+  b->load(old_ck);
+  EXPECT_TRUE(fs::exists(migrated / "agent-0000000.ep"));
+  fs::create_directories(again);
+  b->save(again);
+  auto c = bench::make_learner(cfg, data, migrated);
+  EXPECT_NO_THROW(c->load(again));
 }
 
 // The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.

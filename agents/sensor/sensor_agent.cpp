@@ -210,6 +210,10 @@ class SensorAgent final : public Learner {
         agent_.push_back({t["images"].narrow(0, offset, n).clone(), t["actions"].narrow(0, offset, n).clone()});
         offset += n;
       }
+      // A checkpoint made before the episode store (or without one) resumed into a run that has
+      // one: its episodes go into the store now, so that later checkpoints can leave them out.
+      if (store_.enabled())
+        for (std::size_t e = 0; e < agent_.size(); ++e) store_.write("agent", static_cast<long>(e), to_stored(agent_[e]));
     } else if (store_.enabled()) {  // the first n_episodes files of the store; later ones are from after this checkpoint
       for (long e = 0; e < n_episodes; ++e) {
         SeqEpisode ep = from_stored(store_.read("agent", e));
