@@ -8,6 +8,7 @@
 #include <set>
 
 #include "agents/dataset.hpp"
+#include "agents/nn.hpp"
 #include "agents/sensor/discriminator.hpp"
 #include "agents/sensor/objectives.hpp"
 #include "agents/sensor/sensor_agent.hpp"
@@ -420,6 +421,28 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
   b->save(again);
   auto c = bench::make_learner(cfg, data, migrated);
   EXPECT_NO_THROW(c->load(again));
+}
+
+// agent.bf16_matmul's mechanism: inside a scope, products of >= 64 rows run in bf16 (close to
+// fp32, not equal, fp32 out), smaller ones stay exactly fp32; an MLP chain likewise; without
+// autograd a one-row product is a matrix-vector product with the same result.
+TEST(Nn, Bf16MatmulScopeChangesOnlyLargeProducts) {
+  torch::manual_seed(1);
+  torch::nn::Sequential net = agents::nn::mlp(40, {64, 64}, 8, agents::nn::Act::kELU);
+  const torch::Tensor big = torch::randn({128, 40}), small = torch::randn({8, 40});
+  const torch::Tensor ref_big = net->forward(big), ref_small = net->forward(small);
+  {
+    agents::nn::Bf16MatmulScope on(true);
+    const torch::Tensor got_big = agents::nn::mlp_forward(net, big), got_small = agents::nn::mlp_forward(net, small);
+    EXPECT_EQ(got_big.scalar_type(), torch::kFloat);
+    EXPECT_FALSE(torch::equal(got_big, ref_big));  // bf16 really ran
+    EXPECT_LT((got_big - ref_big).abs().max().item<double>(), 0.05 * ref_big.abs().max().item<double>());
+    EXPECT_TRUE(torch::allclose(got_small, ref_small, 1e-6, 1e-6));  // under 64 rows: fp32
+  }
+  EXPECT_TRUE(torch::allclose(agents::nn::mlp_forward(net, big), ref_big, 1e-6, 1e-6));  // the scope has ended
+  torch::NoGradGuard no_grad;
+  const torch::Tensor row = small.narrow(0, 0, 1);
+  EXPECT_TRUE(torch::allclose(agents::nn::mlp_forward(net, row), net->forward(row), 1e-5, 1e-6));
 }
 
 // The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.
