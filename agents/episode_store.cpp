@@ -21,6 +21,11 @@ std::int64_t count(const std::vector<std::int64_t>& shape) {
   return std::accumulate(shape.begin(), shape.end(), std::int64_t{1}, std::multiplies<>());
 }
 
+// Bytes of one frame (one step along the first axis), the stride of the delta coding.
+std::size_t frame_bytes(const StoredEpisode& ep) {
+  return ep.image_shape.empty() || ep.image_shape[0] == 0 ? ep.images.size() : ep.images.size() / ep.image_shape[0];
+}
+
 template <typename T>
 void put(std::string& out, const T& v) {
   out.append(reinterpret_cast<const char*>(&v), sizeof(T));
@@ -71,7 +76,7 @@ void EpisodeStore::write(const std::string& pool, long index, const StoredEpisod
       count(ep.action_shape) != static_cast<std::int64_t>(ep.actions.size()))
     throw std::invalid_argument("EpisodeStore::write: shapes do not match the data");
   // Delta along the first axis (byte-wise, mod 256): frame t is stored as frame t - frame t-1.
-  const std::size_t frame = ep.image_shape.empty() || ep.image_shape[0] == 0 ? ep.images.size() : ep.images.size() / ep.image_shape[0];
+  const std::size_t frame = frame_bytes(ep);
   std::vector<std::uint8_t> delta(ep.images.size());
   for (std::size_t i = 0; i < ep.images.size(); ++i)
     delta[i] = static_cast<std::uint8_t>(ep.images[i] - (i >= frame ? ep.images[i - frame] : 0));
@@ -125,7 +130,7 @@ StoredEpisode EpisodeStore::read(const std::string& pool, long index) const {
   if (uncompress(ep.images.data(), &size, reinterpret_cast<const Bytef*>(data.data() + r.pos), packed_size) != Z_OK || size != ep.images.size())
     throw std::runtime_error("episode file '" + f.string() + "' is damaged (bad image data)");
   r.pos += packed_size;
-  const std::size_t frame = ep.image_shape.empty() || ep.image_shape[0] == 0 ? ep.images.size() : ep.images.size() / ep.image_shape[0];
+  const std::size_t frame = frame_bytes(ep);
   for (std::size_t i = frame; i < ep.images.size(); ++i) ep.images[i] = static_cast<std::uint8_t>(ep.images[i] + ep.images[i - frame]);
   ep.actions.resize(count(ep.action_shape));
   r.need(ep.actions.size() * sizeof(float) + 4);

@@ -166,9 +166,7 @@ State gaussian_state(const torch::Tensor& stats, const torch::Tensor& deter, boo
   const torch::Tensor mean = parts[0], std = F::softplus(parts[1]) + 0.1;
   return {mean, std, sample ? mean + std * torch::randn_like(std) : mean, deter};
 }
-}  // namespace
 
-namespace {
 // GRUCell's update (PyTorch's gate order r, z, n) with its two products through nn::linear.
 torch::Tensor gru_cell(torch::nn::GRUCell cell, const torch::Tensor& x, const torch::Tensor& h) {
   // GRUCell's own kernel, except where nn::linear does better: bf16 products, or one row
@@ -183,23 +181,26 @@ torch::Tensor gru_cell(torch::nn::GRUCell cell, const torch::Tensor& x, const to
 torch::Tensor dense(const torch::nn::Linear& l, const torch::Tensor& x) { return nn::linear(x, l->weight, l->bias); }
 }  // namespace
 
+torch::Tensor RssmImpl::deter_step(const State& prev, const torch::Tensor& action) {
+  return gru_cell(cell, F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1))), prev.deter);
+}
+
+State RssmImpl::posterior(const torch::Tensor& deter, const torch::Tensor& embed, bool sample) {
+  return gaussian_state(dense(obs_dist, F::elu(dense(obs_out, torch::cat({deter, embed}, -1)))), deter, sample);
+}
+
 State RssmImpl::img_step(const State& prev, const torch::Tensor& action, bool sample) {
-  torch::Tensor x = F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1)));
-  const torch::Tensor d = gru_cell(cell, x, prev.deter);
-  x = F::elu(dense(img_out, d));
-  return gaussian_state(dense(img_dist, x), d, sample);
+  const torch::Tensor d = deter_step(prev, action);
+  return gaussian_state(dense(img_dist, F::elu(dense(img_out, d))), d, sample);
 }
 
 std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
   const State prior = img_step(prev, action, sample);
-  const torch::Tensor x = F::elu(dense(obs_out, torch::cat({prior.deter, embed}, -1)));
-  return {gaussian_state(dense(obs_dist, x), prior.deter, sample), prior};
+  return {posterior(prior.deter, embed, sample), prior};
 }
 
 State RssmImpl::posterior_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
-  const torch::Tensor x = F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1)));
-  const torch::Tensor d = gru_cell(cell, x, prev.deter);
-  return gaussian_state(dense(obs_dist, F::elu(dense(obs_out, torch::cat({d, embed}, -1)))), d, sample);
+  return posterior(deter_step(prev, action), embed, sample);
 }
 
 std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, const torch::Tensor& action) {

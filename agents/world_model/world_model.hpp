@@ -65,6 +65,10 @@ struct RssmImpl : torch::nn::Module {
   // `sample` false takes the Gaussians' means (deterministic filtering for evaluation).
   State img_step(const State& prev, const torch::Tensor& action, bool sample = true);  // prior
   std::pair<State, State> obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample = true);  // (post, prior)
+  // The GRU's next deterministic state from (prev, action), and the posterior at that state
+  // given an embedding: the two halves the steps below are made of.
+  torch::Tensor deter_step(const State& prev, const torch::Tensor& action);
+  State posterior(const torch::Tensor& deter, const torch::Tensor& embed, bool sample);
   // The posterior of obs_step alone, for acting: the prior's output head is skipped (only its
   // GRU state feeds the posterior), so no prior sample is drawn.
   State posterior_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample);
