@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
 #include <set>
 
@@ -162,6 +163,34 @@ TEST(Objectives, KStepReturnByHand) {
   EXPECT_NEAR(full[0][0].item<double>(), 1 + 2 + 3 + 40, 1e-6);
 }
 
+TEST(Objectives, LambdaReturnMatchesItsRecursionAndItsLimits) {
+  torch::manual_seed(4);
+  const long H = 6, N = 3;
+  const torch::Tensor r = torch::randn({H, N}), v = torch::randn({H + 1, N});
+  const double gamma = 0.9, lambda = 0.7;
+  // The recursion, step by step: R_t = r_t + gamma ((1 - lambda) V_{t+1} + lambda R_{t+1}), R_H = V_H.
+  torch::Tensor next = v[H];
+  std::vector<torch::Tensor> rows(H);
+  for (long t = H - 1; t >= 0; --t) rows[t] = next = r[t] + gamma * ((1 - lambda) * v[t + 1] + lambda * next);
+  EXPECT_TRUE(torch::allclose(agents::sensor::lambda_returns(r, v, gamma, lambda), torch::stack(rows), 1e-5, 1e-5));
+  // lambda = 1: the H-step return bootstrapped at V_H; lambda = 0: the one-step TD target.
+  EXPECT_TRUE(torch::allclose(agents::sensor::lambda_returns(r, v, gamma, 1.0), agents::sensor::k_step_returns(r, v, gamma, H, true), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(agents::sensor::lambda_returns(r, v, gamma, 0.0), agents::sensor::k_step_returns(r, v, gamma, 1, true), 1e-5, 1e-5));
+  EXPECT_THROW(agents::sensor::lambda_returns(r, v, gamma, 1.5), std::invalid_argument);
+}
+
+TEST(Objectives, TransformedRewardLogProbAndCentredLogit) {
+  const torch::Tensor r = torch::tensor({0.5f, 0.8f, 0.2f, 1.0f});
+  const torch::Tensor logit = agents::sensor::transformed_reward(r, "logit", 1e-6);
+  EXPECT_NEAR(logit[0].item<double>(), 0.0, 1e-6);  // an indifferent D adds nothing
+  EXPECT_NEAR(logit[1].item<double>(), std::log(4.0), 1e-5);
+  EXPECT_NEAR(logit[2].item<double>(), -std::log(4.0), 1e-5);
+  EXPECT_NEAR(logit[3].item<double>(), std::log((1 - 1e-6) / 1e-6), 0.05);  // finite at r = 1 (float: 1 - 1e-6 rounds)
+  EXPECT_NEAR(agents::sensor::transformed_reward(r, "log", 1e-6)[1].item<double>(), std::log(0.8), 1e-6);
+  EXPECT_NEAR(agents::sensor::transformed_reward(r, "prob", 1e-6)[1].item<double>(), 0.8, 1e-6);
+  EXPECT_THROW(agents::sensor::transformed_reward(r, "exp", 1e-6), std::invalid_argument);
+}
+
 TEST(Discriminator, BatchedHeadsMatchOneAtATimeAndPenaltyIsDifferentiable) {
   agents::sensor::Ensemble d(4, 7, 16, 2);
   const torch::Tensor x = torch::randn({5, 7});
@@ -285,7 +314,56 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
     // The prefill's camera actions scale with prefill_sensor_scale (0: the camera stays still).
     EXPECT_EQ(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 0.0}}), 0.0);
     EXPECT_GT(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 1.0}}), 0.4);
+    // sensor_eval = sample: the evaluation policy draws its camera actions (mode: exactly 0).
+    EXPECT_EQ(camera_action_spread(method, 0.5, true, {{"sensor_eval", "mode"}}), 0.0);
+    EXPECT_GT(camera_action_spread(method, 0.5, true, {{"sensor_eval", "sample"}}), 0.1);
   }
+}
+
+// prefill_sensor = sweep: in each prefill episode every camera axis holds one action for at
+// most prefill_sweep_steps[axis] steps, then stays still; the held actions differ between episodes.
+TEST(SensorAgent, PrefillSweepHoldsOneCameraActionPerAxisThenStops) {
+  sim::Observation obs;
+  obs.image = {64, 64, std::vector<std::uint8_t>(64 * 64 * 3, 90)};
+  obs.proprio.assign(24, 0.0);
+  agents::LearnerContext ctx = smoke_context("sensor");
+  ctx.config["prefill"] = 100000;
+  ctx.config["prefill_sensor"] = "sweep";
+  ctx.config["prefill_sweep_steps"] = {3, 12, 40};
+  auto learner = bench::find_method("sensor").make(ctx);
+  std::set<double> first_actions;
+  for (int episode = 0; episode < 6; ++episode) {
+    learner->begin_episode(obs, false);
+    std::array<std::vector<double>, 3> seq;
+    for (int t = 0; t < 50; ++t) {
+      const sim::Action a = learner->act(obs, false);
+      for (int i = 0; i < 3; ++i) seq[i].push_back(a.sensor[i]);
+    }
+    for (int i = 0; i < 3; ++i) {
+      SCOPED_TRACE("axis " + std::to_string(i));
+      const int limit = std::vector<int>{3, 12, 40}[i];
+      int held = 0;
+      while (held < 50 && seq[i][held] != 0.0) ++held;
+      EXPECT_LE(held, limit);
+      for (int t = 0; t < held; ++t) EXPECT_EQ(seq[i][t], seq[i][0]);
+      for (int t = held; t < 50; ++t) EXPECT_EQ(seq[i][t], 0.0);
+      if (held > 0) first_actions.insert(seq[i][0]);
+    }
+  }
+  EXPECT_GT(first_actions.size(), 4u);
+}
+
+// target_critic_every = 3: the target lags the critic after 1 and 2 updates, matches it after 3.
+TEST(SensorAgent, TargetCriticCopiesTheCriticEveryNUpdates) {
+  agents::LearnerContext ctx = smoke_context("sensor");
+  ctx.config["prefill"] = 0;
+  ctx.config["return_kind"] = "lambda";
+  ctx.config["target_critic_every"] = 3;
+  EXPECT_GT(agents::sensor_target_critic_gap(ctx, 1), 0.0);
+  EXPECT_GT(agents::sensor_target_critic_gap(ctx, 2), 0.0);
+  EXPECT_EQ(agents::sensor_target_critic_gap(ctx, 3), 0.0);
+  ctx.config["target_critic_every"] = 0;
+  EXPECT_EQ(agents::sensor_target_critic_gap(ctx, 1), -1.0);
 }
 
 namespace {

@@ -4,6 +4,7 @@
 
 #include <torch/torch.h>
 
+#include <string>
 #include <vector>
 
 #include "sim/rng.hpp"
@@ -21,6 +22,16 @@ torch::Tensor eps_reward(const torch::Tensor& head_probs, double eps, double min
 //   v_t = sum_{tau=t}^{t+k-1} gamma^(tau-t) r_tau + gamma^k V_{t+k},  k = min(K, H - t);
 // without bootstrap the V term is dropped (V-MAIL's lambda = 1 Monte-Carlo sum).
 torch::Tensor k_step_returns(const torch::Tensor& rewards, const torch::Tensor& values, double gamma, int K, bool bootstrap);
+
+// Dreamer's lambda-return for t = 0..H-1 from rewards [H, N] and values [H+1, N]:
+//   R_t = r_t + gamma ((1 - lambda) V_{t+1} + lambda R_{t+1}),  R_H = V_H;
+// lambda = 1 is the H-step return bootstrapped at V_H, lambda = 0 the one-step TD target.
+torch::Tensor lambda_returns(const torch::Tensor& rewards, const torch::Tensor& values, double gamma, double lambda);
+
+// The reward the returns sum, from the eps-reward r in (0, 1]: "log" = log r (SENSOR), "prob" =
+// r (V-MAIL), "logit" = log r - log(1 - r) (zero at D = 0.5, so an indifferent D adds nothing
+// to a return instead of log 0.5 per step); r is clamped to [min_reward, 1 - min_reward] there.
+torch::Tensor transformed_reward(const torch::Tensor& r, const std::string& kind, double min_reward);
 
 // N2 distinct head indices out of N1, uniformly, in increasing order.
 std::vector<long> select_heads(int n1, int n2, sim::Rng& rng);

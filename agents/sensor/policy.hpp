@@ -86,12 +86,17 @@ struct PolicyImpl : torch::nn::Module {
     if (separate) return {pi_z->last_std.mean().item<double>(), active ? pi_c->last_std.mean().item<double>() : 0.0};
     return {pi->last_std.narrow(0, 0, motor).mean().item<double>(), active ? pi->last_std.narrow(0, motor, sensor).mean().item<double>() : 0.0};
   }
-  // Full 9-d action (sensor part zero without active sensing).
-  torch::Tensor forward(const torch::Tensor& f, bool deterministic) {
+  // Full 9-d action (sensor part zero without active sensing). `sample_camera` draws the camera
+  // part even when `deterministic` (agent.sensor_eval = sample).
+  torch::Tensor forward(const torch::Tensor& f, bool deterministic, bool sample_camera = false) {
     torch::Tensor a_z, a_c;
+    const bool camera_mode = deterministic && !sample_camera;
     if (separate) {
       a_z = pi_z->forward(nn::mlp_forward(g_z, f.narrow(-1, z_range.first, z_range.second)), deterministic);
-      a_c = active ? pi_c->forward(nn::mlp_forward(g_c, f.narrow(-1, c_range.first, c_range.second)), deterministic) : torch::Tensor();
+      a_c = active ? pi_c->forward(nn::mlp_forward(g_c, f.narrow(-1, c_range.first, c_range.second)), camera_mode) : torch::Tensor();
+    } else if (active && deterministic != camera_mode) {  // one head, two modes: the motor part's mode, the camera part's draw
+      a_z = pi->forward(f, true).narrow(-1, 0, motor);
+      a_c = pi->forward(f, false).narrow(-1, motor, sensor);
     } else {
       const torch::Tensor a = pi->forward(f, deterministic);
       a_z = a.narrow(-1, 0, motor);

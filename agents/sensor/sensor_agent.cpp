@@ -11,6 +11,7 @@
 // parameter group (torch::autograd::grad), imagination starts and D inputs are detached.
 #include "agents/sensor/sensor_agent.hpp"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -73,6 +74,10 @@ class SensorAgent final : public Learner {
     if (cfg_.sensor_init_std > 0) policy_->start_camera_still(cfg_.sensor_init_std);
     policy_->bound_camera_mean(cfg_.sensor_mean_bound);
     wm::glorot_init(*critic_);
+    if (cfg_.target_critic_every > 0) {
+      target_critic_ = std::dynamic_pointer_cast<torch::nn::SequentialImpl>(critic_->clone());
+      for (auto& p : target_critic_->parameters()) p.set_requires_grad(false);  // the actor's gradient flows through its input only
+    }
     const double wd = cfg_.weight_decay >= 0 ? cfg_.weight_decay : (ctx.env.env == "cheetah" ? 0.001 : 0.0);
     auto adamw = [&](std::vector<torch::Tensor> params, double lr) {
       return std::make_unique<torch::optim::AdamW>(params, torch::optim::AdamWOptions(lr).weight_decay(wd).eps(1e-7));
@@ -95,6 +100,11 @@ class SensorAgent final : public Learner {
     if (!eval) {
       pending_images_ = {image_tensor(first.image)};
       pending_actions_ = {torch::zeros({9})};
+      if (cfg_.prefill_sensor == "sweep" && env_steps_seen_ < cfg_.prefill)
+        for (int i = 0; i < 3; ++i) {
+          sweep_action_[i] = cfg_.prefill_sensor_scale * rng_.uniform(-1.0, 1.0);
+          sweep_steps_left_[i] = static_cast<int>(rng_.uniform() * (cfg_.prefill_sweep_steps[i] + 1));
+        }
     }
   }
 
@@ -102,8 +112,11 @@ class SensorAgent final : public Learner {
     sim::Action a;
     if (!deterministic && env_steps_seen_ < cfg_.prefill) {
       for (double& m : a.motor) m = rng_.uniform(-1.0, 1.0);
-      if (cfg_.active_sensing)
+      if (cfg_.active_sensing && cfg_.prefill_sensor == "sweep") {
+        for (int i = 0; i < 3; ++i) a.sensor[i] = sweep_steps_left_[i]-- > 0 ? sweep_action_[i] : 0.0;
+      } else if (cfg_.active_sensing) {
         for (double& s : a.sensor) s = cfg_.prefill_sensor_scale * rng_.uniform(-1.0, 1.0);
+      }
       prev_action_ = action_tensor(a).unsqueeze(0);
       return a;
     }
@@ -114,7 +127,7 @@ class SensorAgent final : public Learner {
     const torch::Tensor pixels = torch::from_blob(const_cast<std::uint8_t*>(img.rgb.data()), {1, img.height, img.width, 3}, torch::kUInt8);
     const torch::Tensor embed = model_->encoder->forward(wm::preprocess(pixels));
     state_ = model_->posterior_step(state_, prev_action_, embed, /*sample=*/!deterministic);
-    torch::Tensor action = policy_->forward(state_.feat(), deterministic);
+    torch::Tensor action = policy_->forward(state_.feat(), deterministic, deterministic && cfg_.sensor_eval == "sample");
     if (!deterministic) {
       const double sensor_noise = cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise;
       if (cfg_.expl_noise > 0 || sensor_noise > 0) action = (action + noise_scale_ * torch::randn_like(action)).clamp(-1, 1);
@@ -163,6 +176,7 @@ class SensorAgent final : public Learner {
     nn::save_atomic(model_, dir / "world_model.pt");
     nn::save_atomic(policy_, dir / "policy.pt");
     nn::save_atomic(critic_, dir / "critic.pt");
+    if (!target_critic_.is_empty()) nn::save_atomic(target_critic_, dir / "critic_target.pt");
     nn::save_atomic(disc_, dir / "discriminator.pt");
     nn::save_atomic(*model_opt_, dir / "model_opt.pt");
     nn::save_atomic(*actor_opt_, dir / "actor_opt.pt");
@@ -189,6 +203,7 @@ class SensorAgent final : public Learner {
     torch::load(model_, (dir / "world_model.pt").string());
     torch::load(policy_, (dir / "policy.pt").string());
     torch::load(critic_, (dir / "critic.pt").string());
+    if (!target_critic_.is_empty()) torch::load(target_critic_, (dir / "critic_target.pt").string());
     torch::load(disc_, (dir / "discriminator.pt").string());
     torch::load(*model_opt_, (dir / "model_opt.pt").string());
     torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
@@ -243,7 +258,7 @@ class SensorAgent final : public Learner {
                                + 3 * n2 * d_head * (negatives + expert_pairs)                            // BCE
                                + 7 * n2 * d_head * (cfg_.gp_mix == "all" ? negatives : std::min(negatives, expert_pairs))  // penalty
                                + (cfg_.disc_negatives == "imagined" ? n2 * d_head * expert_pairs : 0.0);  // logged d_replay
-    const double boot_rows = cfg_.bootstrap ? (H + 1 - std::min<double>(cfg_.return_k, H)) * N : 0.0;
+    const double boot_rows = cfg_.bootstrap ? (H + 1 - first_bootstrap_row(static_cast<long>(H))) * N : 0.0;
     f["actor_critic_flops"] = 3 * HN * policy + 2 * (model_->img_step_flops(HN) + n1 * d_head * HN + critic * boot_rows)  // actor
                               + 3 * critic * HN;                                                                     // critic
     return f;
@@ -431,18 +446,23 @@ class SensorAgent final : public Learner {
     ActorCriticLoss l;
     l.head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, N});
     l.reward = sensor::eps_reward(l.head_probs, eps, cfg_.min_reward);
-    l.return_reward = cfg_.reward == "log" ? l.reward.log() : l.reward;
-    // The K-step returns bootstrap from V at steps min(K, H)..H only (all at H when K = H), so
-    // the critic runs with gradients on those rows alone; the rest stay zero and are never read.
-    const long k0 = std::min<long>(cfg_.return_k, H);
-    l.values = cfg_.bootstrap ? torch::cat({torch::zeros({k0, N}), nn::mlp_forward(critic_, im.feat.narrow(0, k0, H + 1 - k0)).squeeze(-1)})
+    l.return_reward = sensor::transformed_reward(l.reward, cfg_.reward, cfg_.min_reward);
+    // The returns bootstrap from V at steps k0..H only (K-step: min(K, H), all at H when K = H;
+    // lambda: 1), so the critic runs with gradients on those rows alone; the rest stay zero and
+    // are never read. A target critic, when there is one, gives these values.
+    const long k0 = first_bootstrap_row(H);
+    torch::nn::Sequential& value_net = target_critic_.is_empty() ? critic_ : target_critic_;
+    l.values = cfg_.bootstrap ? torch::cat({torch::zeros({k0, N}), nn::mlp_forward(value_net, im.feat.narrow(0, k0, H + 1 - k0)).squeeze(-1)})
                               : torch::zeros({H + 1, N});  // [H+1, N]
-    const torch::Tensor returns = sensor::k_step_returns(l.return_reward, l.values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
+    const torch::Tensor returns = cfg_.return_kind == "lambda" ? sensor::lambda_returns(l.return_reward, l.values, cfg_.gamma, cfg_.lambda)
+                                                               : sensor::k_step_returns(l.return_reward, l.values, cfg_.gamma, cfg_.return_k, cfg_.bootstrap);
     l.actor = -returns.mean();
     const torch::Tensor v_pred = nn::mlp_forward(critic_, im.feat.narrow(0, 0, H).detach()).squeeze(-1);
     l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
     return l;
   }
+
+  long first_bootstrap_row(long H) const { return cfg_.return_kind == "lambda" ? 1 : std::min<long>(cfg_.return_k, H); }
 
   // What the camera policy climbs: the mean gradient of the actor's objective (the imagined
   // K-step return) with respect to the first imagined camera action, split into the part from
@@ -454,11 +474,13 @@ class SensorAgent final : public Learner {
     const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
     const Imagined im = imagine(wl.observed.flat_post);
     const ActorCriticLoss l = actor_critic_loss(im, sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps));
-    const torch::Tensor from_reward =
-        sensor::k_step_returns(l.return_reward, torch::zeros_like(l.values), cfg_.gamma, cfg_.return_k, false).mean();
+    const auto returns = [&](const torch::Tensor& r, const torch::Tensor& v, bool boot) {
+      return cfg_.return_kind == "lambda" ? sensor::lambda_returns(r, v, cfg_.gamma, cfg_.lambda)
+                                          : sensor::k_step_returns(r, v, cfg_.gamma, cfg_.return_k, boot);
+    };
+    const torch::Tensor from_reward = returns(l.return_reward, torch::zeros_like(l.values), false).mean();
     const torch::Tensor from_value =
-        cfg_.bootstrap ? sensor::k_step_returns(torch::zeros_like(l.return_reward), l.values, cfg_.gamma, cfg_.return_k, true).mean()
-                       : torch::zeros({}, torch::requires_grad());
+        cfg_.bootstrap ? returns(torch::zeros_like(l.return_reward), l.values, true).mean() : torch::zeros({}, torch::requires_grad());
     Scalars out;
     const char* names[] = {"d", "a", "e"};
     for (const auto& [part, objective] : {std::pair<std::string, torch::Tensor>{"reward", from_reward}, {"value", from_value}}) {
@@ -541,6 +563,12 @@ class SensorAgent final : public Learner {
     const auto critic_params = critic_->parameters();
     set_grads(al.critic, critic_params, false);
     clip_and_step(*critic_opt_, critic_params);
+    if (!target_critic_.is_empty() && (iterations_ + 1) % cfg_.target_critic_every == 0) {
+      torch::NoGradGuard no_grad;
+      const auto src = critic_->parameters();
+      auto dst = target_critic_->parameters();
+      for (std::size_t i = 0; i < src.size(); ++i) dst[i].copy_(src[i]);
+    }
     out["actor_critic_ms"] = ms_since(t0) + imagine_ms;
     out["actor_loss"] = al.actor.item<double>();
     out["critic_loss"] = al.critic.item<double>();
@@ -596,6 +624,17 @@ class SensorAgent final : public Learner {
     return reach;
   }
 
+  // For the target-critic test: after `iterations` updates, max |critic - target critic| over
+  // the weights (-1 without a target critic).
+  double target_critic_gap_after(int iterations) {
+    for (int i = 0; i < iterations; ++i) iteration({.env_steps = cfg_.prefill, .total_env_steps = total_env_steps_});
+    if (target_critic_.is_empty()) return -1;
+    double gap = 0;
+    const auto a = critic_->parameters(), b = target_critic_->parameters();
+    for (std::size_t i = 0; i < a.size(); ++i) gap = std::max(gap, (a[i] - b[i]).abs().max().item<double>());
+    return gap;
+  }
+
   void add_synthetic_episodes(int episodes, int length) {
     for (int e = 0; e < episodes; ++e)
       for (auto* pool : {&agent_, &expert_})
@@ -612,6 +651,7 @@ class SensorAgent final : public Learner {
   wm::WorldModel model_{nullptr};
   Policy policy_{nullptr};
   torch::nn::Sequential critic_{nullptr};
+  torch::nn::Sequential target_critic_{nullptr};  // agent.target_critic_every > 0 only
   sensor::Ensemble disc_{nullptr};
   std::unique_ptr<torch::optim::AdamW> model_opt_, actor_opt_, critic_opt_;
   std::vector<std::unique_ptr<torch::optim::AdamW>> disc_opts_;
@@ -620,6 +660,8 @@ class SensorAgent final : public Learner {
   wm::LatentState state_;
   torch::Tensor prev_action_;
   torch::Tensor noise_scale_;  // [1, 9]: exploration noise per action dimension
+  std::array<double, 3> sweep_action_{};  // agent.prefill_sensor = sweep: this episode's camera action per axis
+  std::array<int, 3> sweep_steps_left_{};  // and for how many more agent steps it is held
   long env_steps_seen_ = 0, iterations_ = 0;
 };
 
@@ -648,6 +690,12 @@ std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const L
   SensorAgent agent(ctx);
   agent.add_synthetic_episodes(2, agent_seq_len(ctx));
   return agent.gradient_reach();
+}
+
+double sensor_target_critic_gap(const LearnerContext& ctx, int iterations) {
+  SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.target_critic_gap_after(iterations);
 }
 
 MethodInfo sensor_method() {

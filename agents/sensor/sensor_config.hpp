@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -17,8 +18,27 @@ struct SensorConfig {
   bool active_sensing = true, separate_actors = true, decoupled = false;
   std::vector<int> ensemble{5, 3};
   double eps0 = 0.1;
-  std::string reward = "log";   // "log": log r (SENSOR); "prob": r itself (V-MAIL)
+  // The per-step reward the returns sum: "log" = log r (SENSOR), "prob" = r (V-MAIL), "logit" =
+  // log r - log(1 - r), zero-centred (objectives.hpp, transformed_reward).
+  std::string reward = "log";
   bool bootstrap = true;        // value bootstrap at the end of the K-step return
+  // The return the actors climb and the critic regresses: "kstep" = the paper's K-step sum
+  // bootstrapped at step K (return_k); "lambda" = Dreamer's lambda-return (every imagined step
+  // bootstraps, weight 1 - lambda).
+  std::string return_kind = "kstep";
+  double lambda = 0.95;
+  // A slow target critic for the returns' bootstrap values, copied from the critic every N
+  // updates (Dreamer v2: 100); 0 = the critic being trained gives them (the paper's).
+  int target_critic_every = 0;
+  // The camera part of the evaluation policy: "mode" = tanh of the mean (as the motor part),
+  // "sample" = a draw of the sensor policy (without exploration noise).
+  std::string sensor_eval = "mode";
+  // Camera actions of the prefill: "uniform" = U[-s, s] per step and axis (s =
+  // prefill_sensor_scale); "sweep" = per episode, each axis holds one U[-s, s] action for
+  // U{0..prefill_sweep_steps[axis]} agent steps, then stays still, so that the prefill's poses
+  // spread over a box around the start view instead of random-walking into the range corners.
+  std::string prefill_sensor = "uniform";
+  std::vector<int> prefill_sweep_steps{5, 90, 45};
   int horizon = 15, return_k = 15;
   double gamma = 0.99;
   int batch_size = 50, seq_len = 50;
@@ -66,7 +86,17 @@ struct SensorConfig {
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
       throw std::invalid_argument("config key 'agent.ensemble' must be [N1, N2] with 1 <= N2 <= N1");
-    if (reward != "log" && reward != "prob") throw std::invalid_argument("config key 'agent.reward' must be log or prob");
+    if (reward != "log" && reward != "prob" && reward != "logit")
+      throw std::invalid_argument("config key 'agent.reward' must be log, prob or logit");
+    if (return_kind != "kstep" && return_kind != "lambda") throw std::invalid_argument("config key 'agent.return_kind' must be kstep or lambda");
+    if (!(lambda >= 0 && lambda <= 1)) throw std::invalid_argument("config key 'agent.lambda' must be in [0, 1]");
+    if (return_kind == "lambda" && !bootstrap) throw std::invalid_argument("config key 'agent.return_kind' = lambda needs agent.bootstrap = true");
+    if (target_critic_every < 0) throw std::invalid_argument("config key 'agent.target_critic_every' must be >= 0");
+    if (sensor_eval != "mode" && sensor_eval != "sample") throw std::invalid_argument("config key 'agent.sensor_eval' must be mode or sample");
+    if (prefill_sensor != "uniform" && prefill_sensor != "sweep")
+      throw std::invalid_argument("config key 'agent.prefill_sensor' must be uniform or sweep");
+    if (prefill_sweep_steps.size() != 3 || *std::min_element(prefill_sweep_steps.begin(), prefill_sweep_steps.end()) < 0)
+      throw std::invalid_argument("config key 'agent.prefill_sweep_steps' must be 3 integers >= 0");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
     if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
     if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
@@ -84,7 +114,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, se
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
                                    disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
-                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad)
+                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad, return_kind, lambda,
+                                   target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps)
 
 inline SensorConfig parse_sensor_config(const nlohmann::json& j) {
   SensorConfig c = j.get<SensorConfig>();
