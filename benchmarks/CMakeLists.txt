@@ -3,7 +3,7 @@ add_library(sb_bench STATIC
   cli_common.cpp config.cpp csv.cpp datasets.cpp file_lock.cpp image_io.cpp methods.cpp plot.cpp progress.cpp run_loop.cpp trivial_learner.cpp
   cmd_bench_env.cpp cmd_bench_train.cpp cmd_demos.cpp cmd_eval.cpp cmd_plot.cpp cmd_render.cpp cmd_train.cpp cmd_views.cpp
   cmd_matrix.cpp matrix.cpp cmd_report.cpp report.cpp cmd_slurm.cpp
-  cmd_robustness.cpp cmd_ablation.cpp cmd_tune.cpp report_extra.cpp tune.cpp)
+  cmd_robustness.cpp cmd_camera_study.cpp cmd_ablation.cpp cmd_tune.cpp report_extra.cpp tune.cpp)
 target_include_directories(sb_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(sb_bench PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # NLopt's C++ package (cmake/nlopt_cxx), pinned: a plain find_package(NLopt) finds the C one (deps.md P6).

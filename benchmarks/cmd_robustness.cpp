@@ -70,41 +70,6 @@ TrainedRun find_trained_run(const RobustnessOptions& o, const fs::path& dir, int
   return r;
 }
 
-// episodes.csv (one row per episode), camera.csv (every step) and summary.json, written into a
-// temporary directory that then replaces `out` whole.
-void write_evaluation(const fs::path& out, const TrainedRun& run, const std::string& test_view, const EvalResult& r) {
-  std::string name = ".";
-  name.append(out.filename().string()).append(".tmp");
-  const fs::path tmp = out.parent_path() / name;
-  fs::remove_all(tmp);
-  fs::create_directories(tmp);
-  std::string episodes = "episode,return,start_d,start_a,start_e,final_d,final_a,final_e,view_error_start,view_error_final\n";
-  std::string camera = "episode,t,d,a,e\n";
-  for (std::size_t k = 0; k < r.returns.size(); ++k) {
-    const auto& c = r.cameras[k];
-    episodes += std::to_string(k) + "," + fmt(r.returns[k]) + "," + fmt(c.front().d) + "," + fmt(c.front().a) + "," + fmt(c.front().e) + "," +
-                fmt(c.back().d) + "," + fmt(c.back().a) + "," + fmt(c.back().e) + "," + fmt(sim::viewpoint_error(c.front())) + "," +
-                fmt(sim::viewpoint_error(c.back())) + "\n";
-    for (std::size_t t = 0; t < c.size(); ++t)
-      camera += std::to_string(k) + "," + std::to_string(t) + "," + fmt(c[t].d) + "," + fmt(c[t].a) + "," + fmt(c[t].e) + "\n";
-  }
-  write_file_atomic(tmp / "episodes.csv", episodes);
-  write_file_atomic(tmp / "camera.csv", camera);
-  const sim::Viewpoint cam = r.mean_final_camera();
-  write_json_file(tmp / "summary.json", {{"train_run", run.dir.string()},
-                                         {"source", run.source.string()},
-                                         {"train_view", run.config.at("view")},
-                                         {"test_view", test_view},
-                                         {"episodes", r.returns.size()},
-                                         {"return_mean", r.mean()},
-                                         {"return_std", r.stddev()},
-                                         {"final_camera", {cam.d, cam.a, cam.e}},
-                                         {"view_error_start", r.mean_view_error(false)},
-                                         {"view_error_final", r.mean_view_error(true)}});
-  fs::remove_all(out);
-  fs::rename(tmp, out);
-}
-
 void run_robustness(const RobustnessOptions& o) {
   if (o.train_view.empty()) throw UsageError("--train-view is required (the start view the policy was trained from)");
   const std::string env = checked_env(o.env);
@@ -156,7 +121,7 @@ void run_robustness(const RobustnessOptions& o) {
       const EvalResult r = evaluate(*learner, make_env_config(config, method.needs), o.episodes, config.at("seed").get<std::uint64_t>());
       const fs::path out = out_root / ("seed" + std::to_string(run.seed)) / test;
       fs::create_directories(out.parent_path());
-      write_evaluation(out, run, test, r);
+      write_view_evaluation(out, run.dir, run.source, run.config.at("view").get<std::string>(), test, r);
       const sim::Viewpoint cam = r.mean_final_camera();
       std::printf("  seed%d from %-11s return %8.1f +- %6.1f  final camera (d, a, e) = (%5.2f, %6.2f, %6.2f)  view error %.3f -> %.3f\n", run.seed,
                   test.c_str(), r.mean(), r.stddev(), cam.d, cam.a, cam.e, r.mean_view_error(false), r.mean_view_error(true));

@@ -16,6 +16,7 @@
 #include "benchmarks/image_io.hpp"
 #include "benchmarks/plot.hpp"
 #include "benchmarks/report.hpp"
+#include "benchmarks/run_loop.hpp"
 
 namespace sb::bench {
 
@@ -151,6 +152,42 @@ int write_ablation_report(const fs::path& matrix_dir, const fs::path& out) {
   fs::create_directories(out);
   write_file_atomic(out / "ablation.csv", csv);
   return runs;
+}
+
+// episodes.csv (one row per episode), camera.csv (every step) and summary.json, written into a
+// temporary directory that then replaces `out` whole.
+void write_view_evaluation(const fs::path& out, const fs::path& train_run, const fs::path& source, const std::string& train_view,
+                           const std::string& test_view, const EvalResult& r) {
+  std::string name = ".";
+  name.append(out.filename().string()).append(".tmp");
+  const fs::path tmp = out.parent_path() / name;
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  std::string episodes = "episode,return,start_d,start_a,start_e,final_d,final_a,final_e,view_error_start,view_error_final\n";
+  std::string camera = "episode,t,d,a,e\n";
+  for (std::size_t k = 0; k < r.returns.size(); ++k) {
+    const auto& c = r.cameras[k];
+    episodes += std::to_string(k) + "," + fmt(r.returns[k]) + "," + fmt(c.front().d) + "," + fmt(c.front().a) + "," + fmt(c.front().e) + "," +
+                fmt(c.back().d) + "," + fmt(c.back().a) + "," + fmt(c.back().e) + "," + fmt(sim::viewpoint_error(c.front())) + "," +
+                fmt(sim::viewpoint_error(c.back())) + "\n";
+    for (std::size_t t = 0; t < c.size(); ++t)
+      camera += std::to_string(k) + "," + std::to_string(t) + "," + fmt(c[t].d) + "," + fmt(c[t].a) + "," + fmt(c[t].e) + "\n";
+  }
+  write_file_atomic(tmp / "episodes.csv", episodes);
+  write_file_atomic(tmp / "camera.csv", camera);
+  const sim::Viewpoint cam = r.mean_final_camera();
+  write_json_file(tmp / "summary.json", {{"train_run", train_run.string()},
+                                         {"source", source.string()},
+                                         {"train_view", train_view},
+                                         {"test_view", test_view},
+                                         {"episodes", r.returns.size()},
+                                         {"return_mean", r.mean()},
+                                         {"return_std", r.stddev()},
+                                         {"final_camera", {cam.d, cam.a, cam.e}},
+                                         {"view_error_start", r.mean_view_error(false)},
+                                         {"view_error_final", r.mean_view_error(true)}});
+  fs::remove_all(out);
+  fs::rename(tmp, out);
 }
 
 std::vector<CameraTrack> read_robustness_tracks(const fs::path& train_view_dir) {

@@ -21,6 +21,8 @@
 
 namespace sb::bench {
 
+struct EvalResult;  // benchmarks/run_loop.hpp
+
 // The paper's ablation set on SENSOR in its figure order (what `sensorbench ablation` runs):
 // SENSOR (the defaults: DE-(5,3), eps0 0.1), w/o SA, w/o R, w/o R&SA, w/o DE, DE-(5,1), DE-(5,5),
 // DE-(10,5), eps0=0.01, eps0=1, eps0=2. eps0=0 is w/o R and eps0=0.1 is SENSOR (the same configs),
@@ -50,6 +52,12 @@ struct CameraTrack {
 // circle (its start) to a dot (its end); the expert view (3, 90, -45) is a black cross. Groups are
 // coloured in their first-appearance order, with a legend.
 cv::Mat camera_tracks_figure(const std::string& title, const std::vector<CameraTrack>& tracks);
+
+// One policy evaluated from one test view, written to `out` (replaced whole, through a temporary
+// sibling): episodes.csv (one row per episode: return, start and final camera, view errors),
+// camera.csv (episode, t, d, a, e at every agent step) and summary.json.
+void write_view_evaluation(const std::filesystem::path& out, const std::filesystem::path& train_run, const std::filesystem::path& source,
+                           const std::string& train_view, const std::string& test_view, const EvalResult& r);
 
 // The tracks of one robustness directory <matrix_dir>/robustness/<env>/<method>/<train view>
 // (every seed and episode, grouped by test view).

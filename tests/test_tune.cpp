@@ -329,3 +329,43 @@ TEST(Robustness, EvaluatesAFinishedCellFromEveryTestViewAndTabulates) {
   EXPECT_EQ(run_binary({"robustness", "--train-view", "d2a120e-60", "--env", "cheetah", "--method", "trivial", "--name", "rb", "--runs", runs.string()}), 2);
   fs::remove_all(runs);
 }
+
+TEST(CameraStudy, TrainsEachVariantFromEachViewThenTabulatesEveryTestView) {
+  const fs::path runs = fresh_dir("camstudy"), out = runs / "out";
+  const std::vector<std::string> args = {"camera-study", "--preset", "smoke", "--method", "trivial", "--steps", "300", "--variant", "plain",
+                                         "--variant", "big|agent.scale=2", "--train-views", "d5a60e-20,d1a120e-30", "--test-views", "hard",
+                                         "--episodes", "2", "--runs", runs.string(), "--name", "cs", "--out", out.string()};
+  ASSERT_EQ(run_binary(args), 0);
+  const auto rows = read_csv(out / "camera-study.csv");
+  ASSERT_EQ(rows.size(), 1u + 2u * 2u * 4u);  // variants x train views x test views
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"env", "variant", "train_view", "test_view", "seed", "sensor_eval", "env_steps", "episodes",
+                                               "view_error_start", "view_error_final", "error_ratio", "return_mean", "return_std", "final_d",
+                                               "final_a", "final_e"}));
+  std::set<std::string> variants, tests;
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    variants.insert(rows[r][1]);
+    tests.insert(rows[r][3]);
+    EXPECT_EQ(rows[r][6], "300");
+    EXPECT_EQ(rows[r][7], "2");
+    EXPECT_DOUBLE_EQ(std::stod(rows[r][10]), 1.0);  // the trivial learner's camera stays at its start view
+  }
+  EXPECT_EQ(variants, (std::set<std::string>{"plain", "big"}));
+  EXPECT_EQ(tests.size(), 4u);
+  EXPECT_TRUE(fs::exists(out / "trajectories-big-d1a120e-30.png"));
+  EXPECT_TRUE(fs::exists(runs / "cs/cheetah/trivial/big/d5a60e-20/seed0/policy.pt"));
+  // Rerunning trains nothing (the cells are done) and writes the same table.
+  const std::string bytes = slurp(out / "camera-study.csv");
+  ASSERT_EQ(run_binary(args), 0);
+  EXPECT_EQ(slurp(out / "camera-study.csv"), bytes);
+  // Bad input: no variant, a bad eval mode, sampling a method without a sensor policy, unfinished runs.
+  EXPECT_EQ(run_binary({"camera-study", "--preset", "smoke", "--method", "trivial", "--runs", runs.string()}), 2);
+  auto with = [&](std::vector<std::string> extra) {
+    auto a = args;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  EXPECT_EQ(run_binary(with({"--sensor-eval", "median"})), 2);
+  EXPECT_EQ(run_binary(with({"--sensor-eval", "sample"})), 2);
+  EXPECT_EQ(run_binary(with({"--eval-only", "--seeds", "2"})), 2);
+  fs::remove_all(runs);
+}
