@@ -353,6 +353,23 @@ TEST(SensorAgent, PrefillSweepHoldsOneCameraActionPerAxisThenStops) {
   EXPECT_GT(first_actions.size(), 4u);
 }
 
+// pessimism > 0: the prior ensemble trains on the replayed posteriors (its loss falls on fixed
+// data), and the spread it charges the imagined steps is logged; 0 builds no ensemble at all.
+TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
+  agents::LearnerContext ctx = smoke_context("sensor");
+  ctx.config["prefill"] = 0;
+  ctx.config["pessimism"] = 1.0;
+  ctx.config["prior_heads"] = 3;
+  const auto steps = agents::sensor_iterations(ctx, 25);
+  ASSERT_TRUE(steps.front().count("prior_loss") && steps.front().count("prior_spread_imagined"));
+  EXPECT_LT(steps.back().at("prior_loss"), 0.7 * steps.front().at("prior_loss"));
+  EXPECT_GT(steps.back().at("prior_spread_imagined"), 0.0);
+  ctx.config["pessimism"] = 0.0;
+  EXPECT_FALSE(agents::sensor_iterations(ctx, 1).front().count("prior_loss"));
+  ctx.config["prior_heads"] = 1;
+  EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
+}
+
 // target_critic_every = 3: the target lags the critic after 1 and 2 updates, matches it after 3.
 TEST(SensorAgent, TargetCriticCopiesTheCriticEveryNUpdates) {
   agents::LearnerContext ctx = smoke_context("sensor");

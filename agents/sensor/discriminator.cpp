@@ -4,13 +4,13 @@
 
 namespace sb::agents::sensor {
 
-EnsembleImpl::EnsembleImpl(int heads, int in, int hidden, int layers) : n_heads(heads), n_layers(layers + 1) {
+EnsembleImpl::EnsembleImpl(int heads, int in, int hidden, int layers, int out_dims) : n_heads(heads), n_layers(layers + 1) {
   weights.resize(heads);
   biases.resize(heads);
   for (int h = 0; h < heads; ++h) {
     int width = in;
     for (int l = 0; l <= layers; ++l) {
-      const int out = l == layers ? 1 : hidden;
+      const int out = l == layers ? out_dims : hidden;
       torch::Tensor w = torch::empty({width, out});
       torch::nn::init::xavier_uniform_(w);
       // Names built by append: "w" + std::string trips GCC 12's false -Wstringop-overflow.
@@ -22,7 +22,7 @@ EnsembleImpl::EnsembleImpl(int heads, int in, int hidden, int layers) : n_heads(
   }
 }
 
-torch::Tensor EnsembleImpl::logits(const torch::Tensor& x, const std::vector<long>& heads) {
+torch::Tensor EnsembleImpl::outputs(const torch::Tensor& x, const std::vector<long>& heads) {
   const long n = static_cast<long>(heads.size());
   torch::Tensor h = x.unsqueeze(0).expand({n, x.size(0), x.size(1)});
   for (int l = 0; l < n_layers; ++l) {
@@ -31,8 +31,10 @@ torch::Tensor EnsembleImpl::logits(const torch::Tensor& x, const std::vector<lon
     h = nn::baddbmm(torch::stack(bs), h, torch::stack(ws));  // in a bf16 scope: bf16 from the first layer on
     if (l + 1 < n_layers) h = torch::elu(h);
   }
-  return h.squeeze(-1).to(torch::kFloat);
+  return h.to(torch::kFloat);
 }
+
+torch::Tensor EnsembleImpl::logits(const torch::Tensor& x, const std::vector<long>& heads) { return outputs(x, heads).squeeze(-1); }
 
 torch::Tensor EnsembleImpl::logits_all(const torch::Tensor& x) {
   std::vector<long> all(n_heads);

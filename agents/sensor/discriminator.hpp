@@ -1,6 +1,7 @@
 // The discriminator ensemble D-(N1, N2): N1 MLP heads on (latent feature, motor action),
 // evaluated as one batched module (stacked weights, one bmm per layer). Each head has its own
-// optimiser, so a dropped head is not moved at all by an update it sits out.
+// optimiser, so a dropped head is not moved at all by an update it sits out. The same module
+// with wider outputs is the prior ensemble of agent.pessimism.
 #pragma once
 
 #include <torch/torch.h>
@@ -10,8 +11,10 @@
 namespace sb::agents::sensor {
 
 struct EnsembleImpl : torch::nn::Module {
-  EnsembleImpl(int heads, int in, int hidden, int layers);
-  // Logits of the given heads for inputs [M, in] -> [heads.size(), M].
+  EnsembleImpl(int heads, int in, int hidden, int layers, int out = 1);
+  // Outputs of the given heads for inputs [M, in] -> [heads.size(), M, out].
+  torch::Tensor outputs(const torch::Tensor& x, const std::vector<long>& heads);
+  // Logits of the given heads for inputs [M, in] -> [heads.size(), M] (out = 1).
   torch::Tensor logits(const torch::Tensor& x, const std::vector<long>& heads);
   torch::Tensor logits_all(const torch::Tensor& x);
   // Parameters of one head (for its optimiser and its gradient norm).

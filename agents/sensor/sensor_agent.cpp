@@ -86,6 +86,10 @@ class SensorAgent final : public Learner {
     actor_opt_ = adamw(policy_->parameters(), cfg_.actor_lr);
     critic_opt_ = adamw(critic_->parameters(), cfg_.critic_lr);
     for (int h = 0; h < cfg_.ensemble[0]; ++h) disc_opts_.push_back(adamw(disc_->head_parameters(h), cfg_.disc_lr));
+    if (cfg_.pessimism > 0) {
+      prior_ensemble_ = sensor::Ensemble(cfg_.prior_heads, model_->feat_dims() + 9, cfg_.disc_units, cfg_.disc_layers, posterior_mean_dims());
+      prior_opt_ = adamw(prior_ensemble_->parameters(), cfg_.model_lr);
+    }
     if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);
     noise_scale_ = torch::full({1, 9}, cfg_.expl_noise);
     noise_scale_.narrow(1, 6, 3).fill_(cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise);
@@ -177,6 +181,7 @@ class SensorAgent final : public Learner {
     nn::save_atomic(policy_, dir / "policy.pt");
     nn::save_atomic(critic_, dir / "critic.pt");
     if (!target_critic_.is_empty()) nn::save_atomic(target_critic_, dir / "critic_target.pt");
+    if (!prior_ensemble_.is_empty()) nn::save_atomic(prior_ensemble_, dir / "prior_ensemble.pt"), nn::save_atomic(*prior_opt_, dir / "prior_opt.pt");
     nn::save_atomic(disc_, dir / "discriminator.pt");
     nn::save_atomic(*model_opt_, dir / "model_opt.pt");
     nn::save_atomic(*actor_opt_, dir / "actor_opt.pt");
@@ -204,6 +209,7 @@ class SensorAgent final : public Learner {
     torch::load(policy_, (dir / "policy.pt").string());
     torch::load(critic_, (dir / "critic.pt").string());
     if (!target_critic_.is_empty()) torch::load(target_critic_, (dir / "critic_target.pt").string());
+    if (!prior_ensemble_.is_empty()) torch::load(prior_ensemble_, (dir / "prior_ensemble.pt").string()), torch::load(*prior_opt_, (dir / "prior_opt.pt").string());
     torch::load(disc_, (dir / "discriminator.pt").string());
     torch::load(*model_opt_, (dir / "model_opt.pt").string());
     torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
@@ -261,6 +267,13 @@ class SensorAgent final : public Learner {
     const double boot_rows = cfg_.bootstrap ? (H + 1 - first_bootstrap_row(static_cast<long>(H))) * N : 0.0;
     f["actor_critic_flops"] = 3 * HN * policy + 2 * (model_->img_step_flops(HN) + n1 * d_head * HN + critic * boot_rows)  // actor
                               + 3 * critic * HN;                                                                     // critic
+    if (!prior_ensemble_.is_empty()) {  // its training beside the world model's, its spread under the actor's loss
+      double head = 0;
+      for (const auto& t : prior_ensemble_->head_parameters(0))
+        if (t.size(0) > 1) head += 2.0 * t.numel();
+      f["world_model_flops"] += 3 * cfg_.prior_heads * head * expert_pairs;
+      f["actor_critic_flops"] += 2 * cfg_.prior_heads * head * HN;
+    }
     return f;
   }
 
@@ -440,6 +453,7 @@ class SensorAgent final : public Learner {
   struct ActorCriticLoss {
     torch::Tensor actor, critic, reward, head_probs;
     torch::Tensor return_reward, values;  // the transformed reward the return sums ([H, N]) and V ([H+1, N])
+    torch::Tensor spread;                 // agent.pessimism: the prior ensemble's spread per imagined step ([H, N])
   };
   ActorCriticLoss actor_critic_loss(const Imagined& im, double eps) {
     const long H = im.act.size(0), N = im.feat.size(1);
@@ -447,6 +461,10 @@ class SensorAgent final : public Learner {
     l.head_probs = torch::sigmoid(disc_->logits_all(policy_pairs(im))).reshape({cfg_.ensemble[0], H, N});
     l.reward = sensor::eps_reward(l.head_probs, eps, cfg_.min_reward);
     l.return_reward = sensor::transformed_reward(l.reward, cfg_.reward, cfg_.min_reward);
+    if (!prior_ensemble_.is_empty()) {
+      l.spread = prior_spread(im.feat.narrow(0, 0, H).flatten(0, 1), im.act.flatten(0, 1)).reshape({H, N});
+      l.return_reward = l.return_reward - cfg_.pessimism * l.spread;
+    }
     // The returns bootstrap from V at steps k0..H only (K-step: min(K, H), all at H when K = H;
     // lambda: 1), so the critic runs with gradients on those rows alone; the rest stay zero and
     // are never read. A target critic, when there is one, gives these values.
@@ -460,6 +478,33 @@ class SensorAgent final : public Learner {
     const torch::Tensor v_pred = nn::mlp_forward(critic_, im.feat.narrow(0, 0, H).detach()).squeeze(-1);
     l.critic = 0.5 * (v_pred - returns.detach()).pow(2).mean();
     return l;
+  }
+
+  // agent.pessimism's ensemble: its targets (the posterior means of every part, concatenated),
+  // its inputs (feature, full action), and the spread of its heads' predictions.
+  int posterior_mean_dims() const { return model_->cfg.stoch * (cfg_.decoupled ? 2 : 1); }
+  torch::Tensor prior_spread(const torch::Tensor& feat, const torch::Tensor& act) {
+    return prior_ensemble_->outputs(torch::cat({feat, act}, -1), all_prior_heads()).std(0, /*unbiased=*/false).mean(-1);
+  }
+  std::vector<long> all_prior_heads() const {
+    std::vector<long> h(cfg_.prior_heads);
+    for (int i = 0; i < cfg_.prior_heads; ++i) h[i] = i;
+    return h;
+  }
+  // One step on the replayed posteriors of the world-model batch: (s_t, a_{t+1}) -> mean of s_{t+1}.
+  Scalars train_prior_ensemble(const Batch& batch, const wm::WorldModelImpl::Loss& wl) {
+    const torch::Tensor feat = wl.observed.post_feat.detach();  // [B, T, F]
+    std::vector<torch::Tensor> means;
+    for (const auto& p : wl.observed.post) means.push_back(p.mean.detach());
+    const torch::Tensor target = (means.size() == 1 ? means[0] : torch::cat(means, -1));
+    const long T = feat.size(1);
+    const torch::Tensor in = torch::cat({feat.narrow(1, 0, T - 1), batch.actions.narrow(1, 1, T - 1)}, -1).flatten(0, 1);
+    const torch::Tensor pred = prior_ensemble_->outputs(in, all_prior_heads());  // [K, M, S]
+    const torch::Tensor loss = (pred - target.narrow(1, 1, T - 1).flatten(0, 1).unsqueeze(0)).pow(2).sum(-1).mean();
+    const auto params = prior_ensemble_->parameters();
+    set_grads(loss, params, false);
+    clip_and_step(*prior_opt_, params);
+    return {{"prior_loss", loss.item<double>()}, {"prior_spread_replay", pred.detach().std(0, false).mean().item<double>()}};
   }
 
   long first_bootstrap_row(long H) const { return cfg_.return_kind == "lambda" ? 1 : std::min<long>(cfg_.return_k, H); }
@@ -511,6 +556,8 @@ class SensorAgent final : public Learner {
     out["model_loss"] = wl.total.item<double>();
     out["recon_loss"] = wl.recon.item<double>();
     out["kl"] = wl.kl.item<double>();
+    if (!prior_ensemble_.is_empty())
+      for (const auto& [k, v] : train_prior_ensemble(batch, wl)) out[k] = v;
 
     // 2. Imagination from the detached posteriors, through the updated model.
     t0 = Clock::now();
@@ -574,6 +621,7 @@ class SensorAgent final : public Learner {
     out["critic_loss"] = al.critic.item<double>();
     out["reward"] = al.reward.mean().item<double>();
     out["reward_head_std"] = al.head_probs.std(0, false).mean().item<double>();
+    if (al.spread.defined()) out["prior_spread_imagined"] = al.spread.mean().item<double>();
     out["eps"] = eps;
     out["iteration_ms"] = out["world_model_ms"] + out["discriminator_ms"] + out["actor_critic_ms"];
     ++iterations_;
@@ -626,6 +674,12 @@ class SensorAgent final : public Learner {
 
   // For the target-critic test: after `iterations` updates, max |critic - target critic| over
   // the weights (-1 without a target critic).
+  std::vector<Scalars> iterations_on_synthetic(int iterations) {
+    std::vector<Scalars> out;
+    for (int i = 0; i < iterations; ++i) out.push_back(iteration({.env_steps = cfg_.prefill, .total_env_steps = total_env_steps_}));
+    return out;
+  }
+
   double target_critic_gap_after(int iterations) {
     for (int i = 0; i < iterations; ++i) iteration({.env_steps = cfg_.prefill, .total_env_steps = total_env_steps_});
     if (target_critic_.is_empty()) return -1;
@@ -652,6 +706,8 @@ class SensorAgent final : public Learner {
   Policy policy_{nullptr};
   torch::nn::Sequential critic_{nullptr};
   torch::nn::Sequential target_critic_{nullptr};  // agent.target_critic_every > 0 only
+  sensor::Ensemble prior_ensemble_{nullptr};      // agent.pessimism > 0 only
+  std::unique_ptr<torch::optim::AdamW> prior_opt_;
   sensor::Ensemble disc_{nullptr};
   std::unique_ptr<torch::optim::AdamW> model_opt_, actor_opt_, critic_opt_;
   std::vector<std::unique_ptr<torch::optim::AdamW>> disc_opts_;
@@ -690,6 +746,12 @@ std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const L
   SensorAgent agent(ctx);
   agent.add_synthetic_episodes(2, agent_seq_len(ctx));
   return agent.gradient_reach();
+}
+
+std::vector<Scalars> sensor_iterations(const LearnerContext& ctx, int iterations) {
+  SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.iterations_on_synthetic(iterations);
 }
 
 double sensor_target_critic_gap(const LearnerContext& ctx, int iterations) {

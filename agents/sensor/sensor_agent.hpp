@@ -7,6 +7,7 @@
 
 #include <map>
 #include <string>
+#include <vector>
 
 #include "agents/learner.hpp"
 
@@ -21,6 +22,8 @@ MethodInfo sensor_decoupled_method();
 // groups (encoder, rssm, decoder, policy, critic, discriminator) get a non-zero gradient
 // from each loss (world_model, discriminator, actor, critic) of one iteration.
 std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const LearnerContext& ctx);
+// Test support: the train.csv scalars of each of `iterations` updates on synthetic episodes.
+std::vector<Scalars> sensor_iterations(const LearnerContext& ctx, int iterations);
 // Test support: max |critic - target critic| over the weights after `iterations` updates on
 // synthetic episodes (-1 when agent.target_critic_every = 0).
 double sensor_target_critic_gap(const LearnerContext& ctx, int iterations);

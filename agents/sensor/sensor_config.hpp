@@ -39,6 +39,12 @@ struct SensorConfig {
   // spread over a box around the start view instead of random-walking into the range corners.
   std::string prefill_sensor = "uniform";
   std::vector<int> prefill_sweep_steps{5, 90, 45};
+  // Pessimism where the model is unsure: an ensemble of prior_heads one-step predictors of the
+  // next posterior mean from (feature, action), trained on replayed posteriors; each imagined
+  // step's reward loses pessimism x their spread (std over heads, mean over dimensions), so
+  // imagined moves into latent regions the data does not cover stop paying. 0 = the paper's.
+  double pessimism = 0.0;
+  int prior_heads = 5;
   int horizon = 15, return_k = 15;
   double gamma = 0.99;
   int batch_size = 50, seq_len = 50;
@@ -95,6 +101,8 @@ struct SensorConfig {
     if (sensor_eval != "mode" && sensor_eval != "sample") throw std::invalid_argument("config key 'agent.sensor_eval' must be mode or sample");
     if (prefill_sensor != "uniform" && prefill_sensor != "sweep")
       throw std::invalid_argument("config key 'agent.prefill_sensor' must be uniform or sweep");
+    if (!(pessimism >= 0)) throw std::invalid_argument("config key 'agent.pessimism' must be >= 0");
+    if (prior_heads < 2) throw std::invalid_argument("config key 'agent.prior_heads' must be >= 2 (a spread needs two heads)");
     if (prefill_sweep_steps.size() != 3 || *std::min_element(prefill_sweep_steps.begin(), prefill_sweep_steps.end()) < 0)
       throw std::invalid_argument("config key 'agent.prefill_sweep_steps' must be 3 integers >= 0");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
@@ -115,7 +123,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, se
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
                                    disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
                                    prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad, return_kind, lambda,
-                                   target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps)
+                                   target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads)
 
 inline SensorConfig parse_sensor_config(const nlohmann::json& j) {
   SensorConfig c = j.get<SensorConfig>();
