@@ -11,10 +11,12 @@ const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
 #include "agents/dataset.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
+#include "benchmarks/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"sensorbench: third-person visual imitation with active camera control (SENSOR on Bullet)"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", [] { return sb::bench::version_text(); }, "print the commit this binary was built from and its libraries");
   sb::bench::add_views_command(app);
   sb::bench::add_render_command(app);
   sb::bench::add_bench_env_command(app);
@@ -35,6 +37,9 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     std::cout << app.help();
+    return 0;
+  } catch (const CLI::CallForVersion& e) {
+    std::cout << e.what() << "\n";
     return 0;
   } catch (const CLI::CallForAllHelp&) {
     std::cout << app.help("", CLI::AppFormatMode::All);

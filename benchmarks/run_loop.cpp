@@ -1,4 +1,5 @@
 #include "benchmarks/run_loop.hpp"
+#include "benchmarks/version.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -149,13 +150,7 @@ std::vector<std::string> config_changes(const json& stored, const json& current,
 std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode) { return mix(mix(run_seed) ^ static_cast<std::uint64_t>(episode)); }
 std::uint64_t eval_episode_seed(std::uint64_t run_seed, int episode) { return mix(mix(run_seed ^ 0xE7A1E7A1ull) + static_cast<std::uint64_t>(episode)); }
 
-std::string git_commit() {
-  const std::string dir = source_dir().string();
-  const std::string head = run_command("git -C '" + dir + "' rev-parse --short HEAD 2>/dev/null");
-  if (head.empty()) return "unknown";
-  const std::string dirty = run_command("git -C '" + dir + "' status --porcelain -uno 2>/dev/null");
-  return dirty.empty() ? head : head + "-dirty";
-}
+std::string git_commit() { return build_commit(); }
 
 sim::EnvConfig make_env_config(const json& config, const agents::EnvNeeds& needs) {
   sim::EnvConfig c;

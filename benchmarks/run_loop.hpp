@@ -52,7 +52,8 @@ void collect_episode(agents::Learner& learner, sim::Env& env, std::uint64_t seed
 std::uint64_t train_episode_seed(std::uint64_t run_seed, long episode);
 std::uint64_t eval_episode_seed(std::uint64_t run_seed, int episode);
 
-// "abc1234" (with "-dirty" when the tree has changes), or "unknown".
+// The commit the binary was built from: "abc1234" (with "-dirty" when the tree it was built from
+// had changes), or "unknown" (benchmarks/version.hpp).
 std::string git_commit();
 
 }  // namespace sb::bench

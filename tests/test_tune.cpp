@@ -19,6 +19,7 @@
 #include "benchmarks/matrix.hpp"
 #include "benchmarks/methods.hpp"
 #include "benchmarks/report_extra.hpp"
+#include "benchmarks/run_loop.hpp"
 #include "benchmarks/tune.hpp"
 #include "sim/viewpoint.hpp"
 #include "tests/test_util.hpp"
@@ -368,4 +369,15 @@ TEST(CameraStudy, TrainsEachVariantFromEachViewThenTabulatesEveryTestView) {
   EXPECT_EQ(run_binary(with({"--sensor-eval", "sample"})), 2);
   EXPECT_EQ(run_binary(with({"--eval-only", "--seeds", "2"})), 2);
   fs::remove_all(runs);
+}
+
+// --version names the commit the binary was built from, the one every run's config.json records.
+TEST(Version, PrintsTheBuildCommitAndLibraries) {
+  std::string out;
+  ASSERT_EQ(run_captured({"--version"}, &out), 0);
+  EXPECT_EQ(out.rfind("sensorbench ", 0), 0u) << out;
+  for (const char* lib : {"LibTorch", "Bullet", "OpenCV", "HDF5", "NLopt", "Eigen", "OSMesa"}) EXPECT_NE(out.find(lib), std::string::npos) << lib;
+  const std::string commit = out.substr(12, out.find('\n') - 12);
+  EXPECT_FALSE(commit.empty());
+  EXPECT_EQ(commit, sb::bench::git_commit());  // the harness library of this test binary is built from the same tree
 }

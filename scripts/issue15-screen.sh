@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Issue 15's screens, round by round, as they were run (cheetah SENSOR from Hard d5a60e-20,
+# small preset, seed 0, one thread per run, two runs at a time): each round is one
+# scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
+# build/sensorbench at that commit). Resumable: rerun the same round after a kill.
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2, 3, 4, 5)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=runs/camera-screen steps=20000
+case ${1:?usage: $0 ROUND} in
+  2) b=/work/bin/sensorbench-58ac1eb
+     scripts/camera-screen.sh $b $steps $out "logit|--set agent.reward=logit" \
+       "lambda-target|--set agent.return_kind=lambda --set agent.target_critic_every=100" ;;
+  3) b=/work/bin/sensorbench-58ac1eb
+     scripts/camera-screen.sh $b $steps $out "sweep|--set agent.prefill_sensor=sweep" "upd200|--set run.updates_per_train=200" ;;
+  4) b=/work/bin/sensorbench-58ac1eb
+     c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
+     scripts/camera-screen.sh $b $steps $out "combo2|$c" "combo2-upd200|$c --set run.updates_per_train=200" ;;
+  5) b=/work/bin/sensorbench-b714712
+     scripts/camera-screen.sh $b $steps $out "pess1|--set agent.pessimism=1" "pess10|--set agent.pessimism=10" ;;
+  6) b=/work/bin/sensorbench-b714712
+     d="--set agent.disc_lr=8e-4 --set agent.gp_weight=0.1"
+     scripts/camera-screen.sh $b $steps $out "strongD|$d" \
+       "strongD-pess10-lambda|$d --set agent.pessimism=10 --set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100" ;;
+  *) echo "issue15-screen: unknown round '$1'" >&2; exit 2 ;;
+esac
