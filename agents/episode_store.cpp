@@ -1,5 +1,7 @@
 #include "agents/episode_store.hpp"
 
+#include "agents/learner.hpp"
+
 #include <zlib.h>
 
 #include <cstdio>
@@ -97,11 +99,10 @@ void EpisodeStore::write(const std::string& pool, long index, const StoredEpisod
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     f.write(out.data(), static_cast<std::streamsize>(out.size()));
-    f.flush();
+    f.close();
     if (!f) {
-      f.close();
       fs::remove(tmp);
-      throw std::runtime_error("cannot write episode file '" + tmp.string() + "' (disk full or not writable?)");
+      throw StorageError("cannot write episode file '" + tmp.string() + "' (disk full or not writable?)");
     }
   }
   fs::rename(tmp, final_file);

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,22 @@ struct LearnerContext {
 struct TrainProgress {
   long env_steps = 0;
   long total_env_steps = 0;
+  // Test-only fault (run.fault_nan_at_update): the learner's main loss becomes NaN at this update
+  // of the run (1-based, counted over resumptions); 0 = never.
+  long fault_nan_at_update = 0;
+};
+
+// Thrown by train() as soon as a loss or gradient norm is NaN or Inf; what() names it
+// ("world-model loss is nan at update 412"). The harness stops the run there and keeps the
+// newest checkpoint, which predates the damage.
+struct NonFiniteError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A learner's file that cannot be written whole (a full disk, a file-size limit, a read-only
+// directory); what() names the file. Reported as one line with exit 2, like bad input.
+struct StorageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 using Scalars = std::map<std::string, double>;

@@ -1,5 +1,9 @@
 #include "agents/nn.hpp"
 
+#include <fstream>
+
+#include "agents/learner.hpp"
+
 #include <ATen/CPUGeneratorImpl.h>
 
 namespace sb::agents::nn {
@@ -79,9 +83,28 @@ void hard_update(torch::nn::Module& target, const torch::nn::Module& source) { s
 void save_tensors(const std::filesystem::path& file, const std::map<std::string, torch::Tensor>& tensors) {
   torch::serialize::OutputArchive archive;
   for (const auto& [key, t] : tensors) archive.write(key, t);
+  save_archive_atomic(archive, file);
+}
+
+void write_file_checked(const std::filesystem::path& file, const std::string& bytes) {
   const std::filesystem::path tmp = file.string() + ".tmp";
-  archive.save_to(tmp.string());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw StorageError("cannot write '" + file.string() + "' (disk full or file too large?)");
+    }
+  }
   std::filesystem::rename(tmp, file);
+}
+
+void save_archive_atomic(torch::serialize::OutputArchive& archive, const std::filesystem::path& file) {
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  write_file_checked(file, bytes.str());
 }
 
 std::map<std::string, torch::Tensor> load_tensors(const std::filesystem::path& file, const std::vector<std::string>& keys,

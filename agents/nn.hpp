@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <sstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -62,12 +63,21 @@ void restore_rng(sim::Rng& rng, const torch::Tensor& state);
 torch::Tensor torch_rng_state();
 void restore_torch_rng(const torch::Tensor& state);
 
-// Writes a module or optimiser through a temporary file, then renames it into place.
+// Writes `bytes` to `file` through a temporary sibling, then renames it into place; a write
+// that fails part-way (a full disk, a file-size limit) removes the temporary file and throws
+// agents::StorageError naming `file`.
+void write_file_checked(const std::filesystem::path& file, const std::string& bytes);
+
+// Writes a module or optimiser through a temporary file, then renames it into place. The
+// archive is built in memory first: LibTorch's file writer aborts the process (it throws from a
+// destructor) when the disk fills, an in-memory one cannot fail that way.
 template <typename T>
 void save_atomic(const T& object, const std::filesystem::path& file) {
-  const std::filesystem::path tmp = file.string() + ".tmp";
-  torch::save(object, tmp.string());
-  std::filesystem::rename(tmp, file);
+  std::ostringstream bytes;
+  torch::save(object, bytes);
+  write_file_checked(file, bytes.str());
 }
+// The same for an archive.
+void save_archive_atomic(torch::serialize::OutputArchive& archive, const std::filesystem::path& file);
 
 }  // namespace sb::agents::nn

@@ -30,7 +30,8 @@ json harness_defaults() {
             {"time_limit", 1000},           // control steps per episode (DMC: 1000)
             {"demo_episodes", 10},          // expert episodes built on demand
             {"prior_episodes", 10},         // random-policy episodes per prior dataset
-            {"threads", 1}}},
+            {"threads", 1},
+            {"fault_nan_at_update", 0}}},   // test-only: the learner's main loss becomes NaN at this update
           {"sim",
            {{"action_repeat", 2},
             {"image_size", 64},
@@ -124,7 +125,12 @@ void write_file_atomic(const fs::path& file, const std::string& text) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw UsageError("cannot write '" + file.string() + "'");
     out << text;
-    if (!out) throw UsageError("cannot write '" + file.string() + "'");
+    out.close();  // a full disk shows here, at the flush
+    if (!out) {
+      std::error_code ignored;
+      fs::remove(tmp, ignored);
+      throw UsageError("cannot write '" + file.string() + "' (disk full or file too large?)");
+    }
   }
   fs::rename(tmp, file);
 }
@@ -189,6 +195,8 @@ json resolve_config(const agents::MethodInfo& method, const std::string& env, co
   for (const char* k : {"env_steps", "train_every", "eval_every", "eval_episodes", "checkpoint_every", "log_every", "time_limit", "threads"})
     if (cfg["run"][k].get<long long>() < (std::string(k) == "eval_episodes" ? 0 : 1))
       throw UsageError(std::string("config key 'run.") + k + "' must be positive");
+  if (!cfg["run"]["fault_nan_at_update"].is_number_integer() || cfg["run"]["fault_nan_at_update"].get<long long>() < 0)
+    throw UsageError("config key 'run.fault_nan_at_update' must be an integer >= 0");
   if (cfg["sim"]["action_repeat"].get<int>() < 1) throw UsageError("config key 'sim.action_repeat' must be positive");
   cfg["method"] = method.name;
   cfg["env"] = env;

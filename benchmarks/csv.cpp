@@ -35,6 +35,7 @@ std::vector<std::vector<std::string>> read_csv(const fs::path& file) {
 
 void CsvWriter::open(const fs::path& file, const std::vector<std::string>& header, long keep_rows) {
   header_ = header;
+  file_ = file;
   rows_ = 0;
   if (fs::exists(file)) {
     // Keep the header and the first keep_rows rows; rewrite through a temp file.
@@ -57,6 +58,8 @@ void CsvWriter::open(const fs::path& file, const std::vector<std::string>& heade
     {
       std::ofstream out(tmp, std::ios::trunc);
       out << kept;
+      out.close();
+      if (!out) throw UsageError("cannot rewrite '" + file.string() + "' (disk full or file too large?)");
     }
     fs::rename(tmp, file);
     out_.open(file, std::ios::app);
@@ -76,6 +79,7 @@ void CsvWriter::row(const std::vector<std::string>& values) {
   for (std::size_t i = 0; i < values.size(); ++i) out_ << (i ? "," : "") << values[i];
   out_ << "\n";
   out_.flush();
+  if (!out_) throw UsageError("cannot append to '" + file_.string() + "' (disk full or file too large?)");
   ++rows_;
 }
 

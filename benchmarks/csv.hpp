@@ -22,6 +22,7 @@ class CsvWriter {
 
  private:
   std::ofstream out_;
+  std::filesystem::path file_;
   std::vector<std::string> header_;
   long rows_ = 0;
 };

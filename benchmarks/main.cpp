@@ -1,6 +1,8 @@
 // sensorbench: one binary, one subcommand per job. Usage errors exit 2 with one line on stderr.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 // jemalloc (linked into this binary) with decay off: big activations stay mapped between
@@ -9,11 +11,15 @@ extern "C" const char* malloc_conf;
 const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
 
 #include "agents/dataset.hpp"
+#include "agents/learner.hpp"
 #include "benchmarks/cli_error.hpp"
 #include "benchmarks/commands.hpp"
 #include "benchmarks/version.hpp"
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f) must fail the write that crosses it (EFBIG, then a one-line
+  // error and an intact previous checkpoint), not kill the process.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"sensorbench: third-person visual imitation with active camera control (SENSOR on Bullet)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", [] { return sb::bench::version_text(); }, "print the commit this binary was built from and its libraries");
@@ -60,6 +66,13 @@ int main(int argc, char** argv) {
     std::cerr << "sensorbench: error: " << e.what() << "\n";
     return 2;
   } catch (const sb::agents::DatasetError& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const sb::agents::StorageError& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A path the user named that cannot be read or created (a missing or read-only parent).
     std::cerr << "sensorbench: error: " << e.what() << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {

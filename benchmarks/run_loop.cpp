@@ -106,25 +106,55 @@ std::uintmax_t directory_bytes(const fs::path& dir) {
   return n;
 }
 
+// A checkpoint that cannot be written whole (a full disk, a file-size limit) leaves the previous
+// one as it was and ends the run with one line: the newest complete checkpoint is only replaced
+// after its successor is complete.
 void write_checkpoint(const fs::path& run_dir, const LoopState& state, const agents::Learner& learner) {
   const fs::path root = run_dir / "checkpoints";
-  fs::create_directories(root);
   const std::string name = "step" + std::to_string(state.env_steps);
   const fs::path tmp = root / (".tmp-" + name), final_dir = root / name;
-  fs::remove_all(tmp);
-  fs::create_directories(tmp);
-  learner.save(tmp);
-  write_json_file(tmp / "harness.json", state.to_json());  // last: marks the checkpoint complete
+  try {
+    fs::create_directories(root);
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    learner.save(tmp);
+    write_json_file(tmp / "harness.json", state.to_json());  // last: marks the checkpoint complete
+  } catch (const std::exception& e) {
+    std::error_code ignored;
+    fs::remove_all(tmp, ignored);
+    const fs::path previous = latest_checkpoint(run_dir);
+    std::string why = e.what();
+    throw UsageError("cannot write the checkpoint at env step " + std::to_string(state.env_steps) + " (" + why.substr(0, why.find('\n')) + "); " +
+                     (previous.empty() ? std::string("there is no earlier checkpoint") : "the previous one, " + previous.string() + ", is intact") +
+                     ": free space and rerun with --resume");
+  }
   fs::remove_all(final_dir);
   fs::rename(tmp, final_dir);
   for (const auto& e : fs::directory_iterator(root))  // keep only the newest
     if (e.path() != final_dir) fs::remove_all(e.path());
 }
 
-// Keys that may differ between a stored run and its resumption.
+// Keys that may differ between a stored run and its resumption: the budget, the threads, the
+// test-only fault, and the learning rates (agent.*lr, at any depth), so that a run stopped by a
+// non-finite loss can go on from its last good checkpoint with a smaller one.
+void erase_learning_rates(json& j) {
+  if (!j.is_object()) return;
+  for (auto it = j.begin(); it != j.end();) {
+    const std::string& k = it.key();
+    const bool lr = k == "lr" || (k.size() > 3 && k.compare(k.size() - 3, 3, "_lr") == 0);
+    if (lr && it->is_number()) {
+      it = j.erase(it);
+    } else {
+      erase_learning_rates(*it);
+      ++it;
+    }
+  }
+}
 json comparable(json cfg) {
   cfg["run"].erase("threads");
   cfg["run"].erase("env_steps");
+  cfg["run"].erase("fault_nan_at_update");
+  if (cfg.contains("agent")) erase_learning_rates(cfg["agent"]);
   return cfg;
 }
 
@@ -281,7 +311,14 @@ void run_training(const RunRequest& req) {
     const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(method));
     if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
   }
-  fs::create_directories(dir);
+  try {
+    fs::create_directories(dir);
+    write_file_atomic(dir / ".write-test", "");
+    fs::remove(dir / ".write-test");
+  } catch (const std::exception& e) {
+    std::string why = e.what();
+    throw UsageError("cannot create the run directory '" + dir.string() + "': " + why.substr(0, why.find('\n')));
+  }
   agents::set_compute_threads(config["run"]["threads"]);
   agents::seed_torch(config["seed"].get<std::uint64_t>());
 
@@ -304,6 +341,7 @@ void run_training(const RunRequest& req) {
   const long total = run["env_steps"], train_every = run["train_every"], eval_every = run["eval_every"];
   const long ckpt_every = run["checkpoint_every"], log_every = run["log_every"];
   const int updates_per_train = run["updates_per_train"], eval_episodes = run["eval_episodes"];
+  const long fault_nan_at_update = run.value("fault_nan_at_update", 0L);
   const std::uint64_t seed = config["seed"];
   if (ckpt.empty()) {
     st.next_train = train_every;
@@ -385,6 +423,17 @@ void run_training(const RunRequest& req) {
   };
 
   json last_checkpoint;  // what the newest checkpoint cost: env step, seconds, bytes (status.json)
+  // A NaN or Inf ends the run at once: status.json says failed and why, the newest checkpoint
+  // (written before the damage) stays, and --resume goes on from it.
+  auto stop_diverged = [&](const std::string& what) {
+    const fs::path good = latest_checkpoint(dir);
+    const std::string msg = "training diverged at env step " + std::to_string(st.env_steps) + ": " + what + "; " +
+                            (good.empty() ? std::string("no checkpoint yet, so rerun from the start (e.g. with a smaller learning rate through --set)")
+                                          : "the newest good checkpoint is " + good.string() +
+                                                ": rerun with --resume to go on from it (e.g. with a smaller learning rate through --set)");
+    write_json_file(dir / "status.json", {{"state", "failed"}, {"error", msg}, {"env_steps", st.env_steps}, {"total_env_steps", total}});
+    throw TrainingFailed(msg);
+  };
   if (st.env_steps == 0 && st.eval_rows == 0) do_eval();  // the untrained policy, at step 0
   sim::Env env(env_cfg);
   while (st.env_steps < total) {
@@ -400,7 +449,15 @@ void run_training(const RunRequest& req) {
       episode_return += step.reward;
       st.env_steps += env.control_steps() - before;
       while (st.env_steps >= st.next_train) {
-        const agents::Scalars stats = learner->train(updates_per_train, {st.env_steps, total});
+        agents::Scalars stats;
+        try {
+          stats = learner->train(updates_per_train, {st.env_steps, total, fault_nan_at_update});
+        } catch (const agents::NonFiniteError& e) {
+          stop_diverged(e.what());
+        }
+        // Learners that do not check each update themselves are caught here, one call later.
+        for (const auto& [k, v] : stats)
+          if (!std::isfinite(v)) stop_diverged(k + " is " + fmt(v) + " (mean over the " + std::to_string(updates_per_train) + " updates of this call)");
         if (!stats.empty()) {
           st.updates += updates_per_train;
           for (const auto& [k, v] : stats) st.accum[k] += v;

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <vector>
 
 #include "agents/learner.hpp"
@@ -16,6 +17,12 @@ struct RunRequest {
   bool resume = false;        // continue from the last checkpoint instead of refusing
   bool quiet = false;
   agents::DataPaths data;
+};
+
+// A run that stopped itself (a non-finite loss): status.json says failed and why; the message
+// names the newest good checkpoint to --resume from.
+struct TrainingFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 // Trains one run into request.dir. Refuses (UsageError) a directory that already holds a run

@@ -1,5 +1,6 @@
 #include "benchmarks/trivial_learner.hpp"
 
+#include <cmath>
 #include <fstream>
 
 #include "benchmarks/cli_error.hpp"
@@ -21,22 +22,29 @@ class TrivialLearner final : public agents::Learner {
     reward_sum_ += s.reward;
     ++count_;
   }
-  agents::Scalars train(int updates, const agents::TrainProgress&) override {
+  agents::Scalars train(int updates, const agents::TrainProgress& progress) override {
     if (count_ == 0) return {};
-    for (int u = 0; u < updates; ++u) bias_ = 0.9 * bias_ + 0.1 * std::tanh(reward_sum_ / count_ - 0.5);
+    for (int u = 0; u < updates; ++u) {
+      bias_ = 0.9 * bias_ + 0.1 * std::tanh(reward_sum_ / count_ - 0.5);
+      if (++updates_ == progress.fault_nan_at_update) bias_ = std::nan("");  // run.fault_nan_at_update
+      if (!std::isfinite(bias_)) throw agents::NonFiniteError("bias is nan at update " + std::to_string(updates_));
+    }
     return {{"bias", bias_}, {"mean_reward", reward_sum_ / count_}};
   }
   void save(const std::filesystem::path& dir) const override {
     std::ofstream out(dir / "trivial.txt");
     const auto s = rng_.state();
     out.precision(17);
-    out << bias_ << " " << reward_sum_ << " " << count_ << " " << s[0] << " " << s[1] << " " << s[2] << " " << s[3] << "\n";
+    out << bias_ << " " << reward_sum_ << " " << count_ << " " << s[0] << " " << s[1] << " " << s[2] << " " << s[3] << " " << updates_ << "\n";
+    out.close();
+    if (!out) throw UsageError("cannot write '" + (dir / "trivial.txt").string() + "' (disk full or file too large?)");
   }
   void load(const std::filesystem::path& dir) override {
     std::ifstream in(dir / "trivial.txt");
     std::array<std::uint64_t, 4> s{};
     if (!(in >> bias_ >> reward_sum_ >> count_ >> s[0] >> s[1] >> s[2] >> s[3])) throw UsageError("corrupt checkpoint '" + (dir / "trivial.txt").string() + "'");
     rng_.set_state(s);
+    if (!(in >> updates_)) updates_ = 0;  // absent in checkpoints from before the update count
   }
   void export_policy(const std::filesystem::path& file) const override {
     std::ofstream out(file);
@@ -52,7 +60,7 @@ class TrivialLearner final : public agents::Learner {
   sim::Rng rng_;
   double scale_;
   double bias_ = 0.0, reward_sum_ = 0.0;
-  long count_ = 0;
+  long count_ = 0, updates_ = 0;
 };
 
 }  // namespace

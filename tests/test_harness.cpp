@@ -27,6 +27,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 using sb::test::fresh_dir;
 using sb::test::run_binary;
+using sb::test::slurp;
 
 using sb::test::error_of;
 
@@ -310,4 +311,109 @@ TEST(Render, FarViewIsIdenticalAcrossProcesses) {
   EXPECT_EQ(bytes[0], bytes[1]);
   EXPECT_EQ(bytes[0], bytes[2]);
   fs::remove_all(dir);
+}
+
+namespace {
+
+// stderr is exactly one line.
+bool one_line(const std::string& err) { return !err.empty() && err.back() == '\n' && err.find('\n') == err.size() - 1; }
+
+// eval.csv without its wall-clock column: what a resumed run must reproduce.
+std::string eval_without_wall(const fs::path& file) {
+  std::string out;
+  for (const auto& row : read_csv(file)) {
+    for (std::size_t i = 0; i < row.size(); ++i)
+      if (i != 1) out += row[i] + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+// A NaN in the learner's main loss (run.fault_nan_at_update) stops the run within that update:
+// one line naming the loss and the env step, status.json failed with the same message, the
+// checkpoint from before kept; --resume then goes on from it and ends where a clean run ends.
+TEST(Faults, NonFiniteLossStopsTheRunAndResumeGoesOnFromTheLastGoodCheckpoint) {
+  const fs::path clean = fresh_dir("nan-clean"), run = fresh_dir("nan-run");
+  const std::vector<std::string> base = {"train", "--method", "trivial", "--env", "cheetah", "--preset", "smoke", "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    auto a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  ASSERT_EQ(run_binary(with({"--out", clean.string()})), 0);
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited(with({"--out", run.string(), "--set", "run.fault_nan_at_update=25"}), &err), 1);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("bias is nan at update 25"), std::string::npos) << err;
+  EXPECT_NE(err.find("diverged at env step 2"), std::string::npos) << err;  // the update after the step-200 checkpoint
+  const json status = read_json_file(run / "status.json");
+  EXPECT_EQ(status.at("state"), "failed");
+  EXPECT_NE(status.at("error").get<std::string>().find("bias is nan"), std::string::npos);
+  EXPECT_TRUE(fs::exists(run / "checkpoints/step200/harness.json"));
+  ASSERT_EQ(run_binary(with({"--out", run.string(), "--resume"})), 0);
+  EXPECT_EQ(read_json_file(run / "status.json").at("state"), "finished");
+  EXPECT_EQ(eval_without_wall(run / "eval.csv"), eval_without_wall(clean / "eval.csv"));
+
+  // SENSOR: the world-model loss, caught inside train(); the resumption may lower a learning rate.
+  const fs::path sensor = fresh_dir("nan-sensor");
+  const std::vector<std::string> s = {"train", "--method", "sensor", "--env", "cheetah", "--preset", "smoke", "--quiet", "--out", sensor.string()};
+  auto s_with = [&](std::vector<std::string> extra) {
+    auto a = s;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  EXPECT_EQ(sb::test::run_binary_limited(s_with({"--set", "run.fault_nan_at_update=5"}), &err), 1);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("model_loss is nan at update 5"), std::string::npos) << err;
+  EXPECT_EQ(read_json_file(sensor / "status.json").at("state"), "failed");
+  EXPECT_EQ(run_binary(s_with({"--resume", "--set", "agent.gamma=0.9"})), 2);  // other keys still may not change on resume
+  EXPECT_EQ(run_binary(s_with({"--resume", "--set", "agent.model_lr=1e-4"})), 0);
+  EXPECT_EQ(read_json_file(sensor / "status.json").at("state"), "finished");
+  EXPECT_EQ(read_json_file(sensor / "config.json").at("resolved").at("agent").at("model_lr"), 1e-4);
+  fs::remove_all(clean), fs::remove_all(run), fs::remove_all(sensor);
+}
+
+// A checkpoint that hits a file-size limit (a full disk) part-way: exit 2 with one line, the
+// previous checkpoint intact; once the limit is gone, --resume finishes the run as a clean one.
+TEST(Faults, CheckpointWriteFailingPartWayKeepsThePreviousOneAndResumes) {
+  const fs::path clean = fresh_dir("disk-clean"), run = fresh_dir("disk-run");
+  const std::vector<std::string> base = {"train", "--method", "sensor", "--env", "cheetah", "--preset", "smoke", "--quiet"};
+  auto with = [&](std::vector<std::string> extra) {
+    auto a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  // SENSOR's eps schedule depends on the budget, so the clean run also goes 200 steps, then 400.
+  ASSERT_EQ(run_binary(with({"--out", clean.string(), "--steps", "200"})), 0);
+  ASSERT_EQ(run_binary(with({"--out", clean.string(), "--resume"})), 0);
+  ASSERT_EQ(run_binary(with({"--out", run.string(), "--steps", "200"})), 0);
+  const std::string model_before = slurp(run / "checkpoints/step200/world_model.pt");
+  // 200 kB: the episodes (~135 kB each) and the logs fit, the model's optimiser state (~630 kB) does not.
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited(with({"--out", run.string(), "--resume"}), &err, 200 * 1024), 2);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("cannot write the checkpoint at env step"), std::string::npos) << err;
+  EXPECT_NE(err.find("is intact"), std::string::npos) << err;
+  EXPECT_TRUE(fs::exists(run / "checkpoints/step200/harness.json"));
+  EXPECT_EQ(slurp(run / "checkpoints/step200/world_model.pt"), model_before);
+  for (const auto& e : fs::directory_iterator(run / "checkpoints")) EXPECT_EQ(e.path().filename(), "step200");  // no half-written one left
+  ASSERT_EQ(run_binary(with({"--out", run.string(), "--resume"})), 0);
+  EXPECT_EQ(eval_without_wall(run / "eval.csv"), eval_without_wall(clean / "eval.csv"));
+  fs::remove_all(clean), fs::remove_all(run);
+}
+
+// An --out that cannot be created (its parent is a file; as a user, a read-only directory) is
+// bad input: exit 2, one line, nothing else written.
+TEST(Faults, UncreatableRunDirectoryIsBadInput) {
+  const fs::path root = fresh_dir("uncreatable");
+  fs::create_directories(root);
+  { std::ofstream(root / "file") << "x"; }
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited({"train", "--method", "trivial", "--env", "cheetah", "--preset", "smoke", "--quiet", "--out",
+                                          (root / "file" / "run").string()}, &err), 2);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("cannot create the run directory"), std::string::npos) << err;
+  fs::remove_all(root);
 }

@@ -1,6 +1,8 @@
 // Helpers shared by the harness test files: scratch directories and running the binary.
 #pragma once
 
+#include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -40,6 +42,42 @@ inline int run_binary(const std::vector<std::string>& args, pid_t* child = nullp
   int status = 0;
   ::waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Runs build/sensorbench ARGS with stderr captured into *err and, when fsize_limit > 0, a
+// file-size limit of that many bytes (RLIMIT_FSIZE, as `ulimit -f`). Returns the exit code, or
+// -N when signal N ended the process.
+inline int run_binary_limited(const std::vector<std::string>& args, std::string* err, long fsize_limit = 0) {
+  const std::filesystem::path err_file = std::filesystem::temp_directory_path() / ("sb-test-stderr-" + std::to_string(::getpid()));
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (fsize_limit > 0) {
+      const rlimit lim{static_cast<rlim_t>(fsize_limit), static_cast<rlim_t>(fsize_limit)};
+      ::setrlimit(RLIMIT_FSIZE, &lim);
+    }
+    const int fd = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 2);
+    const int null_fd = ::open("/dev/null", O_WRONLY);
+    ::dup2(null_fd, 1);
+    std::vector<char*> argv;
+    std::string bin = SB_BINARY;
+    argv.push_back(bin.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (err) {
+    std::ifstream in(err_file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *err = ss.str();
+  }
+  std::filesystem::remove(err_file);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
 }
 
 // A file's bytes.

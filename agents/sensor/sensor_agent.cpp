@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "agents/dataset.hpp"
 #include "agents/episode_store.hpp"
@@ -50,6 +51,8 @@ torch::Tensor action_tensor(const sim::Action& a) {
   for (int i = 0; i < 3; ++i) p[6 + i] = static_cast<float>(a.sensor[i]);
   return t;
 }
+
+std::string non_finite_text(double v) { return std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf"; }
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
@@ -166,8 +169,18 @@ class SensorAgent final : public Learner {
     if (env_steps_seen_ < cfg_.prefill || agent_.empty() || expert_.empty()) return {};
     nn::Bf16MatmulScope precision(cfg_.bf16_matmul);
     Scalars sum;
-    for (int u = 0; u < updates; ++u)
-      for (const auto& [k, v] : iteration(progress)) sum[k] += v / updates;
+    for (int u = 0; u < updates; ++u) {
+      const Scalars s = iteration(progress);
+      // Every loss and gradient norm of the update just made (iterations_ counts it): a NaN or
+      // Inf stops the run here, before anything is checkpointed. The world model's are named
+      // first, since a NaN there spreads to every later loss of the update.
+      for (const char* first : {"model_loss", "model_grad_norm"})
+        if (!std::isfinite(s.at(first))) throw NonFiniteError(std::string(first) + " is " + non_finite_text(s.at(first)) + " at update " + std::to_string(iterations_));
+      for (const auto& [k, v] : s) {
+        if (!std::isfinite(v)) throw NonFiniteError(k + " is " + non_finite_text(v) + " at update " + std::to_string(iterations_));
+        sum[k] += v / updates;
+      }
+    }
     if (cfg_.active_sensing && cfg_.camera_probe) {
       const auto t0 = Clock::now();
       for (const auto& [k, v] : camera_gradient_probe(progress)) sum[k] = v;
@@ -215,6 +228,11 @@ class SensorAgent final : public Learner {
     torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
     torch::load(*critic_opt_, (dir / "critic_opt.pt").string());
     for (std::size_t h = 0; h < disc_opts_.size(); ++h) torch::load(*disc_opts_[h], (dir / ("disc_opt" + std::to_string(h) + ".pt")).string());
+    // An optimiser's archive holds its learning rate; the config's wins, so that a run resumed
+    // with a smaller one (after a non-finite loss) uses it.
+    set_lr(*model_opt_, cfg_.model_lr), set_lr(*actor_opt_, cfg_.actor_lr), set_lr(*critic_opt_, cfg_.critic_lr);
+    for (auto& o : disc_opts_) set_lr(*o, cfg_.disc_lr);
+    if (prior_opt_) set_lr(*prior_opt_, cfg_.model_lr);
     auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes"}, {"images", "actions"});
     env_steps_seen_ = t["counters"][0].item<long>();
     iterations_ = t["counters"][1].item<long>();
@@ -285,8 +303,7 @@ class SensorAgent final : public Learner {
     policy_->save(p);
     archive.write("world_model", m);
     archive.write("policy", p);
-    archive.save_to(file.string() + ".tmp");
-    fs::rename(file.string() + ".tmp", file);
+    nn::save_archive_atomic(archive, file);
   }
 
   void import_policy(const fs::path& file) override {
@@ -301,6 +318,13 @@ class SensorAgent final : public Learner {
 
  private:
   torch::nn::Sequential register_critic(torch::nn::Sequential net) { return net; }
+
+  static void set_lr(torch::optim::AdamW& opt, double lr) {
+    for (auto& group : opt.param_groups()) static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+  }
+  static double lr_of(const torch::optim::AdamW& opt) {
+    return static_cast<const torch::optim::AdamWOptions&>(opt.param_groups().front().options()).lr();
+  }
 
   static StoredEpisode to_stored(const SeqEpisode& e) {
     StoredEpisode s;
@@ -367,9 +391,11 @@ class SensorAgent final : public Learner {
     return {torch::stack(imgs), torch::stack(acts), first_rows};
   }
 
-  void clip_and_step(torch::optim::Optimizer& opt, const std::vector<torch::Tensor>& params) {
-    torch::nn::utils::clip_grad_norm_(params, cfg_.grad_clip);
+  // Returns the gradient norm before clipping.
+  double clip_and_step(torch::optim::Optimizer& opt, const std::vector<torch::Tensor>& params) {
+    const double norm = torch::nn::utils::clip_grad_norm_(params, cfg_.grad_clip);
     opt.step();
+    return norm;
   }
 
   // Sets .grad of `params` from d loss / d params only, leaving every other tensor untouched.
@@ -549,11 +575,13 @@ class SensorAgent final : public Learner {
     auto t0 = Clock::now();
     const Batch batch = sample({&agent_, &expert_});
     const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
+    torch::Tensor model_loss = wl.total;
+    if (progress.fault_nan_at_update == iterations_ + 1) model_loss = model_loss * std::numeric_limits<float>::quiet_NaN();  // run.fault_nan_at_update
     const auto model_params = model_->parameters();
-    set_grads(wl.total, model_params, false);
-    clip_and_step(*model_opt_, model_params);
+    set_grads(model_loss, model_params, false);
+    out["model_grad_norm"] = clip_and_step(*model_opt_, model_params);
     out["world_model_ms"] = ms_since(t0);
-    out["model_loss"] = wl.total.item<double>();
+    out["model_loss"] = model_loss.item<double>();
     out["recon_loss"] = wl.recon.item<double>();
     out["kl"] = wl.kl.item<double>();
     if (!prior_ensemble_.is_empty())
@@ -606,10 +634,10 @@ class SensorAgent final : public Learner {
     const ActorCriticLoss al = actor_critic_loss(im, eps);
     const auto actor_params = policy_->parameters();
     set_grads(al.actor, actor_params, true);
-    clip_and_step(*actor_opt_, actor_params);
+    out["actor_grad_norm"] = clip_and_step(*actor_opt_, actor_params);
     const auto critic_params = critic_->parameters();
     set_grads(al.critic, critic_params, false);
-    clip_and_step(*critic_opt_, critic_params);
+    out["critic_grad_norm"] = clip_and_step(*critic_opt_, critic_params);
     if (!target_critic_.is_empty() && (iterations_ + 1) % cfg_.target_critic_every == 0) {
       torch::NoGradGuard no_grad;
       const auto src = critic_->parameters();
