@@ -141,7 +141,71 @@ void run_camera_study(const CameraStudyOptions& o) {
   std::printf("wrote %s and %zu trajectory figure(s) in %s\n", (out / "camera-study.csv").c_str(), tracks.size(), out.c_str());
 }
 
+// The last row's value of `column` in a CSV (empty when absent).
+std::string last_value(const fs::path& file, const std::string& column) {
+  if (!fs::exists(file)) return "";
+  const auto rows = read_csv(file);
+  if (rows.size() < 2) return "";
+  const auto it = std::find(rows[0].begin(), rows[0].end(), column);
+  if (it == rows[0].end()) return "";
+  const std::size_t i = static_cast<std::size_t>(it - rows[0].begin());
+  return i < rows.back().size() ? rows.back()[i] : "";
+}
+
+// screen.csv: one row per run directory under --runs (each a `train --out` of a screen), its
+// last evaluation, and what its resolved config changes from the baseline run's (key=value,
+// space-separated), so that the table says what each variant was without anyone typing it.
+// (No commit column: runs made before 1e1a087 recorded the source tree's HEAD at their start,
+// not their binary's; results/README.md names the binaries.)
+void write_screen_table(const fs::path& runs, const std::string& baseline, const fs::path& out) {
+  const fs::path base_dir = runs / baseline;
+  if (!fs::exists(base_dir / "config.json")) throw UsageError("no baseline run '" + base_dir.string() + "' (a directory with config.json)");
+  const json base = read_json_file(base_dir / "config.json").at("resolved");
+  std::vector<fs::path> dirs;
+  for (const auto& e : fs::directory_iterator(runs))
+    if (e.is_directory() && fs::exists(e.path() / "config.json") && fs::exists(e.path() / "eval.csv")) dirs.push_back(e.path());
+  std::sort(dirs.begin(), dirs.end());
+  std::string csv = "run,changes,state,env_steps,return_mean,return_std,final_d,final_a,final_e,view_error_start,view_error_final,error_ratio,d_expert,d_imagined\n";
+  for (const auto& d : dirs) {
+    const json cfg = read_json_file(d / "config.json").at("resolved");
+    std::string changes;
+    // A key added to the code after the baseline ran is absent from its config; at its default
+    // it is no change (the baseline behaved as the default does).
+    const json defaults = find_method(cfg.at("method").get<std::string>()).defaults();
+    for (const json& op : json::diff(base, cfg)) {
+      const std::string path = op.value("path", std::string());
+      if (path == "/run/env_steps" || path == "/run/threads") continue;
+      if (op.value("op", std::string()) == "add" && defaults.contains(json::json_pointer(path)) && defaults.at(json::json_pointer(path)) == op["value"])
+        continue;
+      std::string key = path.substr(1);
+      std::replace(key.begin(), key.end(), '/', '.');
+      changes += (changes.empty() ? "" : " ") + key + "=" + (op.contains("value") ? op["value"].dump() : std::string("(removed)"));
+    }
+    std::replace(changes.begin(), changes.end(), ',', ';');  // CSV-safe: lists print as [a;b;c]
+    const json status = fs::exists(d / "status.json") ? read_json_file(d / "status.json") : json::object();
+    const fs::path eval = d / "eval.csv";
+    const std::string start = last_value(eval, "view_error_start"), final = last_value(eval, "view_error_final");
+    const std::string ratio = !start.empty() && !final.empty() && std::stod(start) > 0 ? fmt(std::stod(final) / std::stod(start)) : "";
+    csv += d.filename().string() + "," + (changes.empty() ? "(baseline)" : changes) + "," + status.value("state", std::string("unknown")) + "," + last_value(eval, "env_step") + "," + last_value(eval, "return_mean") + "," +
+           last_value(eval, "return_std") + "," + last_value(eval, "camera_d") + "," + last_value(eval, "camera_a") + "," + last_value(eval, "camera_e") +
+           "," + start + "," + final + "," + ratio + "," + last_value(d / "train.csv", "d_expert") + "," + last_value(d / "train.csv", "d_imagined") + "\n";
+  }
+  write_file_atomic(out, csv);
+  std::printf("wrote %s (%zu runs)\n", out.c_str(), dirs.size());
+}
+
 }  // namespace
+
+void add_screen_table_command(CLI::App& app) {
+  auto runs = std::make_shared<std::string>(), baseline = std::make_shared<std::string>(), out = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand("screen-table",
+                                     "Tabulate a screen of train runs (the directories under --runs): each run's last evaluation and the config "
+                                     "keys in which it differs from the --baseline run, as one CSV");
+  cmd->add_option("--runs", *runs, "the directory holding the screen's run directories")->required();
+  cmd->add_option("--baseline", *baseline, "the run (a directory name under --runs) the others are compared with")->required();
+  cmd->add_option("--out", *out, "the CSV to write")->required();
+  cmd->callback([=] { write_screen_table(*runs, *baseline, *out); });
+}
 
 void add_camera_study_command(CLI::App& app) {
   auto o = std::make_shared<CameraStudyOptions>();

@@ -20,6 +20,7 @@ void add_slurm_command(CLI::App& app);
 void add_robustness_command(CLI::App& app);
 void add_ablation_command(CLI::App& app);
 void add_camera_study_command(CLI::App& app);
+void add_screen_table_command(CLI::App& app);
 void add_tune_command(CLI::App& app);
 
 }  // namespace sb::bench

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   sb::bench::add_robustness_command(app);
   sb::bench::add_ablation_command(app);
   sb::bench::add_camera_study_command(app);
+  sb::bench::add_screen_table_command(app);
   sb::bench::add_tune_command(app);
   try {
     app.parse(argc, argv);

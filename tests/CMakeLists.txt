@@ -11,6 +11,13 @@ target_compile_definitions(harness_tests PRIVATE SB_BINARY="$<TARGET_FILE:sensor
 add_dependencies(harness_tests sensorbench)
 gtest_discover_tests(harness_tests DISCOVERY_TIMEOUT 120)
 
+# Issue 17's fuzz test: damaged inputs must end in exit 0 or a one-line exit 2.
+add_executable(fuzz_tests test_fuzz.cpp)
+target_link_libraries(fuzz_tests PRIVATE sb_bench GTest::gtest_main PkgConfig::OSMESA)
+target_compile_definitions(fuzz_tests PRIVATE SB_BINARY="$<TARGET_FILE:sensorbench>")
+add_dependencies(fuzz_tests sensorbench)
+gtest_discover_tests(fuzz_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+
 add_executable(sac_learning_test test_sac_learning.cpp)
 target_link_libraries(sac_learning_test PRIVATE sb_bench GTest::gtest_main PkgConfig::OSMESA)
 gtest_discover_tests(sac_learning_test DISCOVERY_TIMEOUT 120 PROPERTIES LABELS slow TIMEOUT 900)

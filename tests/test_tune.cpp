@@ -381,3 +381,26 @@ TEST(Version, PrintsTheBuildCommitAndLibraries) {
   EXPECT_FALSE(commit.empty());
   EXPECT_EQ(commit, sb::bench::git_commit());  // the harness library of this test binary is built from the same tree
 }
+
+// screen-table: one row per run under --runs, with the keys it changes from the baseline's config.
+TEST(CameraStudy, ScreenTableNamesEachRunsChangesFromTheBaseline) {
+  const fs::path runs = fresh_dir("screen"), out = runs / "screen.csv";
+  const std::vector<std::string> base = {"train", "--method", "trivial", "--env", "cheetah", "--preset", "smoke", "--quiet", "--steps", "200"};
+  auto with = [&](std::vector<std::string> extra) {
+    auto a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  ASSERT_EQ(run_binary(with({"--out", (runs / "plain").string()})), 0);
+  ASSERT_EQ(run_binary(with({"--out", (runs / "wide").string(), "--set", "agent.scale=2", "--set", "sim.sensor_scale=[0.1,1,1]"})), 0);
+  ASSERT_EQ(run_binary({"screen-table", "--runs", runs.string(), "--baseline", "plain", "--out", out.string()}), 0);
+  const auto rows = read_csv(out);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[1][0], "plain");
+  EXPECT_EQ(rows[1][1], "(baseline)");
+  EXPECT_EQ(rows[2][0], "wide");
+  EXPECT_EQ(rows[2][1], "agent.scale=2 sim.sensor_scale.0=0.1");
+  EXPECT_EQ(rows[2][3], "200");
+  EXPECT_EQ(run_binary({"screen-table", "--runs", runs.string(), "--baseline", "nope", "--out", out.string()}), 2);
+  fs::remove_all(runs);
+}
