@@ -1,5 +1,7 @@
 #include "benchmarks/cli_common.hpp"
 
+#include <cstdio>
+
 #include <stdexcept>
 
 #include "benchmarks/cli_error.hpp"
@@ -46,6 +48,12 @@ sim::Action random_motor_action(sim::Rng& rng) {
   sim::Action a;
   for (double& m : a.motor) m = rng.uniform(-1.0, 1.0);
   return a;
+}
+
+std::string viewpoint_text(const sim::Viewpoint& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "(d %.2f, a %.2f, e %.2f)", v.d, v.a, v.e);
+  return buf;
 }
 
 }  // namespace sb::bench

@@ -16,7 +16,10 @@ std::vector<std::string> split(const std::string& s, char sep);
 std::vector<std::string> split_lists(const std::vector<std::string>& items);
 
 std::string checked_env(const std::string& env);            // throws UsageError for unknown envs
-sim::Viewpoint checked_view(const std::string& spec);       // throws UsageError for bad specs
+sim::Viewpoint checked_view(const std::string& spec);
+// A camera pose for people to read: "(d 2.06, a 149.93, e -9.93)" (2 decimals; specs and paths use
+// sim::format_viewpoint, which round-trips exactly).
+std::string viewpoint_text(const sim::Viewpoint& v);       // throws UsageError for bad specs
 // A random policy's action: uniform in [-1, 1] for each motor dimension, no camera motion.
 sim::Action random_motor_action(sim::Rng& rng);
 

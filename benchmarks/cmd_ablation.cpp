@@ -23,7 +23,7 @@ struct AblationOptions {
   std::string env = "walker", view, method = "sensor", preset = "small", name = "ablation", runs = "runs";
   std::vector<std::string> only, sets;
   int seeds = 0, jobs = 1, threads = 0;
-  bool plan = false;
+  bool plan = false, quiet = false;
 };
 
 void run_ablation(const AblationOptions& o) {
@@ -66,6 +66,7 @@ void run_ablation(const AblationOptions& o) {
   for (const auto& a : matrix_args(spec)) args.push_back(a);
   args.insert(args.end(), {"--jobs", std::to_string(o.jobs)});
   if (o.threads > 0) args.insert(args.end(), {"--threads", std::to_string(o.threads)});
+  if (o.quiet) args.push_back("--quiet");
   CLI::App matrix_app;
   add_matrix_command(matrix_app);
   std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 parses a vector from its back
@@ -93,6 +94,7 @@ void add_ablation_command(CLI::App& app) {
   cmd->add_option("--runs", o->runs, "root of the run tree")->capture_default_str();
   cmd->add_option("--name", o->name, "matrix name: cells go to RUNS/NAME/...")->capture_default_str();
   cmd->add_flag("--plan", o->plan, "print the cells, their variants and states (tab-separated), run nothing");
+  cmd->add_flag("--quiet", o->quiet, "no progress output (failures still go to stderr)");
   cmd->callback([o] { run_ablation(*o); });
 }
 

@@ -35,7 +35,7 @@ struct CameraStudyOptions {
   std::vector<std::string> variants, sets, train_views = {"hard"}, test_views = {"hard"}, sensor_evals = {"mode"};
   long steps = 50000;
   int seeds = 1, episodes = 3, jobs = 1, threads = 0;
-  bool plan = false, eval_only = false;
+  bool plan = false, eval_only = false, quiet = false;
 };
 
 std::vector<std::string> expanded_views(const std::vector<std::string>& items) {
@@ -50,7 +50,8 @@ std::vector<std::string> expanded_views(const std::vector<std::string>& items) {
 void run_study_cells(const CameraStudyOptions& o, const MatrixSpec& spec) {
   std::vector<std::string> args = {"matrix"};
   for (const auto& a : matrix_args(spec)) args.push_back(a);
-  args.insert(args.end(), {"--jobs", std::to_string(o.jobs), "--quiet"});
+  args.insert(args.end(), {"--jobs", std::to_string(o.jobs)});
+  if (o.quiet) args.push_back("--quiet");
   if (o.threads > 0) args.insert(args.end(), {"--threads", std::to_string(o.threads)});
   CLI::App matrix_app;
   add_matrix_command(matrix_app);
@@ -128,7 +129,7 @@ void run_camera_study(const CameraStudyOptions& o) {
                fmt(cam.a) + "," + fmt(cam.e) + "\n";
         if (mode == sensor_evals.front())
           for (const auto& path : r.cameras) tracks[{v.dir, c.view}].push_back({test, path});
-        std::printf("  %-16s trained from %-11s seed%d %-6s from %-11s return %7.1f  view error %.3f -> %.3f  camera (%.2f, %.2f, %.2f)\n", v.label.c_str(),
+        if (!o.quiet) std::printf("  %-16s trained from %-11s seed%d %-6s from %-11s return %7.1f  view error %.3f -> %.3f  camera (%.2f, %.2f, %.2f)\n", v.label.c_str(),
                     c.view.c_str(), c.seed, mode.c_str(), test.c_str(), r.mean(), start, final, cam.d, cam.a, cam.e);
         std::fflush(stdout);
       }
@@ -231,6 +232,7 @@ void add_camera_study_command(CLI::App& app) {
   cmd->add_option("--out", o->out, "where camera-study.csv and the figures go (default: RUNS/NAME)");
   cmd->add_flag("--plan", o->plan, "print the training runs and their states, run nothing");
   cmd->add_flag("--eval-only", o->eval_only, "train nothing; evaluate the finished runs");
+  cmd->add_flag("--quiet", o->quiet, "no progress output (failures still go to stderr)");
   cmd->callback([o] { run_camera_study(*o); });
 }
 

@@ -57,7 +57,7 @@ void run_eval(const EvalOptions& o) {
   const sim::Viewpoint cam = r.mean_final_camera();
   std::printf("%s on %s from %s: return %.1f +- %.1f over %d episodes; final camera %s, view error %.3f -> %.3f\n",
               config["method"].get<std::string>().c_str(), config["env"].get<std::string>().c_str(), config["view"].get<std::string>().c_str(), r.mean(),
-              r.stddev(), o.episodes, sim::format_viewpoint(cam).c_str(), r.mean_view_error(false), r.mean_view_error(true));
+              r.stddev(), o.episodes, viewpoint_text(cam).c_str(), r.mean_view_error(false), r.mean_view_error(true));
   if (o.json) {
     nlohmann::json j = {{"method", config["method"]},
                         {"env", config["env"]},

@@ -77,7 +77,8 @@ void print_plan(const MatrixSpec& spec, const std::vector<Cell>& cells) {
                 c.dir.c_str());
 }
 
-int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, int threads_option) {
+// quiet: only failures (on stderr) and nothing else.
+int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, int threads_option, bool quiet) {
   std::vector<const Cell*> queue;
   int done = 0, failed = 0, elsewhere = 0;
   for (const auto& c : cells) {
@@ -90,7 +91,8 @@ int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, in
   jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
   // Cells share the cores evenly; LibTorch on more threads than cores only adds contention.
   const int threads = threads_option > 0 ? threads_option : std::max(1, cores / jobs);
-  std::printf("matrix %s: %zu cells (%d done, %d running elsewhere, %zu to run), %d at a time, %d thread(s) each; runs in %s\n",
+  if (!quiet)
+    std::printf("matrix %s: %zu cells (%d done, %d running elsewhere, %zu to run), %d at a time, %d thread(s) each; runs in %s\n",
               spec.name.c_str(), cells.size(), done, elsewhere, queue.size(), jobs, threads, (spec.runs / spec.name).c_str());
   // Datasets first, one at a time, so that concurrent cells find them built.
   for (const Cell* c : queue) {
@@ -101,7 +103,8 @@ int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, in
   std::map<pid_t, std::pair<const Cell*, Clock::time_point>> running;
   std::size_t next = 0;
   auto table = [&](const std::string& event) {
-    std::printf("[%s] done %d/%zu  running %zu  failed %d  todo %zu  | %s\n", now_hms().c_str(), done, cells.size(), running.size(), failed,
+    if (quiet && event.rfind("FAILED", 0) != 0) return;
+    std::fprintf(quiet ? stderr : stdout, "[%s] done %d/%zu  running %zu  failed %d  todo %zu  | %s\n", now_hms().c_str(), done, cells.size(), running.size(), failed,
                 queue.size() - next, event.c_str());
     std::fflush(stdout);
   };
@@ -130,8 +133,10 @@ int run_all(const MatrixSpec& spec, const std::vector<Cell>& cells, int jobs, in
       table("FAILED " + label(*c) + " rc " + std::to_string(rc) + what + ", see " + (c->dir / "log.txt").string());
     }
   }
-  std::printf("\n");
-  print_plan(spec, cells);
+  if (!quiet) {
+    std::printf("\n");
+    print_plan(spec, cells);
+  }
   return failed == 0 ? 0 : 1;
 }
 
@@ -151,7 +156,7 @@ void run_matrix(const MatrixOptions& o) {
       throw UsageError("--cell " + std::to_string(o.cell) + " is out of range (the matrix has " + std::to_string(cells.size()) + " cells)");
     std::exit(run_cell(spec, cells[o.cell], o.threads, o.quiet));
   }
-  const int rc = run_all(spec, cells, o.jobs, o.threads);
+  const int rc = run_all(spec, cells, o.jobs, o.threads, o.quiet);
   std::fflush(stdout);
   if (rc != 0) std::exit(rc);
 }
@@ -174,7 +179,7 @@ void add_matrix_command(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "compute threads per cell (default: cores / jobs)")->check(CLI::Range(1, 64));
   cmd->add_flag("--plan", o->plan, "print the cells and their states (tab-separated), run nothing");
   cmd->add_option("--cell", o->cell, "run only cell K in this process (for external executors)")->check(CLI::Range(0, 1000000));
-  cmd->add_flag("--quiet", o->quiet, "no progress output from training (--cell)");
+  cmd->add_flag("--quiet", o->quiet, "no progress output: none from training (--cell), only failures from the scheduler");
   cmd->callback([o] { run_matrix(*o); });
 }
 

@@ -33,7 +33,7 @@ struct TuneOptions {
   int budget = 20, threads = 1;
   long steps = 0;
   std::uint64_t seed = 0;
-  bool verbose = false;
+  bool verbose = false, quiet = false;
 };
 
 struct Trial {
@@ -101,7 +101,7 @@ void run_tune(const TuneOptions& o) {
   fs::create_directories(study);
   const FileLock lock((study / "tune.lock").string(), false);
   if (!lock.held()) throw UsageError("another tune is running in '" + study.string() + "'");
-  std::printf("tune %s on %s from %s: %s over %s, budget %d, %ld env steps per trial, seed %llu; trials in %s\n", o.method.c_str(), env.c_str(),
+  if (!o.quiet) std::printf("tune %s on %s from %s: %s over %s, budget %d, %ld env steps per trial, seed %llu; trials in %s\n", o.method.c_str(), env.c_str(),
               view.c_str(), o.algo.c_str(), o.params.c_str(), o.budget, env_steps, static_cast<unsigned long long>(o.seed), study.c_str());
   std::fflush(stdout);
 
@@ -143,7 +143,7 @@ void run_tune(const TuneOptions& o) {
     for (const auto& [name, v] : t.values) what += (what.empty() ? "" : " ") + name + "=" + fmt(v);
     double best = -INFINITY;
     for (const auto& tr : trials) best = std::max(best, tr.objective);
-    std::printf("trial %zu/%d: %s -> %.2f%s (best %.2f)  %s\n", trials.size(), o.budget, what.c_str(), t.objective, t.cached ? " (cached)" : "", best,
+    if (!o.quiet) std::printf("trial %zu/%d: %s -> %.2f%s (best %.2f)  %s\n", trials.size(), o.budget, what.c_str(), t.objective, t.cached ? " (cached)" : "", best,
                 t.dir.filename().c_str());
     std::fflush(stdout);
     return t.objective;
@@ -190,6 +190,7 @@ void add_tune_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "seed of every trial (and of NLopt's stochastic algorithms)")->capture_default_str();
   cmd->add_option("--threads", o->threads, "compute threads per trial")->capture_default_str();
   cmd->add_flag("--verbose", o->verbose, "show each trial's training progress");
+  cmd->add_flag("--quiet", o->quiet, "no per-trial lines (the result is still printed)");
   cmd->callback([o] { run_tune(*o); });
 }
 

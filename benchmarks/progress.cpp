@@ -33,7 +33,11 @@ void Progress::update(long done, double last_eval_return, double updates) {
   if (since < (tty_ ? 0.25 : 10.0) && done < total_) return;
   last_print_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
-  const double rate = elapsed > 0 ? (done - start_done_) / elapsed : 0.0;
+  if (recent_.empty()) recent_.emplace_back(start_, start_done_);
+  while (recent_.size() > 1 && std::chrono::duration<double>(now - recent_[1].first).count() > 60.0) recent_.pop_front();
+  const double window = std::chrono::duration<double>(now - recent_.front().first).count();
+  const double rate = window > 0 ? (done - recent_.front().second) / window : 0.0;
+  recent_.emplace_back(now, done);
   const double eta = rate > 0 ? (total_ - done) / rate : NAN;
   const double frac = total_ > 0 ? static_cast<double>(done) / total_ : 1.0;
   char ret[32];

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <chrono>
+#include <deque>
+#include <utility>
 #include <string>
 
 namespace sb::bench {
@@ -20,6 +22,9 @@ class Progress {
   bool quiet_, tty_;
   std::chrono::steady_clock::time_point start_, last_print_;
   long start_done_ = -1;
+  // (time, done) at recent prints: the rate and ETA come from the last minute, not the average
+  // since the start (which a prefill, a resumption or a change of phase skews for hours).
+  std::deque<std::pair<std::chrono::steady_clock::time_point, long>> recent_;
   bool finished_ = false;
 };
 

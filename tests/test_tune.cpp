@@ -404,3 +404,18 @@ TEST(CameraStudy, ScreenTableNamesEachRunsChangesFromTheBaseline) {
   EXPECT_EQ(run_binary({"screen-table", "--runs", runs.string(), "--baseline", "nope", "--out", out.string()}), 2);
   fs::remove_all(runs);
 }
+
+// --quiet: tune prints no per-trial lines (its result still), matrix prints nothing on success.
+TEST(Quiet, TuneAndMatrixPrintNoProgress) {
+  const fs::path runs = fresh_dir("quiet");
+  std::string out;
+  ASSERT_EQ(run_captured({"tune", "--method", "trivial", "--env", "cheetah", "--view", "d5a60e-20", "--params", "agent.scale=0.1:2", "--budget", "2",
+                          "--preset", "smoke", "--runs", runs.string(), "--quiet"}, &out), 0);
+  EXPECT_EQ(out.find("trial 1/2"), std::string::npos) << out;
+  EXPECT_NE(out.find("best:"), std::string::npos) << out;
+  ASSERT_EQ(run_captured({"matrix", "--preset", "smoke", "--name", "q", "--runs", runs.string(), "--envs", "cheetah", "--methods", "trivial", "--views",
+                          "d1a120e-30", "--seeds", "1", "--quiet"}, &out), 0);
+  EXPECT_EQ(out, "");
+  EXPECT_TRUE(fs::exists(runs / "q/cheetah/trivial/d1a120e-30/seed0/policy.pt"));
+  fs::remove_all(runs);
+}
