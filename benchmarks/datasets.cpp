@@ -52,7 +52,50 @@ std::unique_ptr<agents::Learner> load_expert(const std::string& env, const fs::p
 
 std::uint64_t episode_seed(std::uint64_t seed, int k) { return train_episode_seed(seed ^ 0xDE305DE305ull, k); }
 
+// The environment a dataset is recorded in: the run's rendering settings, a fixed camera.
+sim::EnvConfig demo_env_config(const DemoRequest& r) {
+  sim::EnvConfig ec;
+  ec.env = r.env;
+  ec.start_view = sim::parse_viewpoint(r.view);
+  ec.fixed_camera = true;  // the expert's camera never moves; sensor actions are 0
+  ec.action_repeat = r.action_repeat;
+  ec.time_limit = r.time_limit;
+  ec.render_options.width = ec.render_options.height = r.image_size;
+  ec.render_options.supersample = r.supersample;
+  ec.lookat = r.lookat == "com" ? sim::LookAt::kCenterOfMass : sim::LookAt::kTorso;
+  ec.sensor_scale = r.sensor_scale;
+  return ec;
+}
+
+std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = 1469598103934665603ull) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
 }  // namespace
+
+std::string dataset_cache_key(const DemoRequest& r) {
+  sim::Env env(demo_env_config(r));
+  const sim::Observation obs = env.reset(episode_seed(r.seed, 0));
+  const std::uint64_t render = fnv1a(obs.image.rgb.data(), obs.image.rgb.size());
+  std::string expert = "none";
+  if (r.policy == "expert") {
+    const fs::path weights = r.expert.empty() ? default_expert(r.env) : r.expert;
+    auto learner = load_expert(r.env, weights);
+    learner->begin_episode(obs, true);
+    const sim::Action a = learner->act(obs, true);
+    expert = agents::file_fnv1a64(weights) + ":" + std::to_string(fnv1a(a.motor.data(), sizeof(double) * a.motor.size()));
+  }
+  const nlohmann::json key = {{"env", r.env},           {"policy", r.policy},     {"view", r.view},       {"episodes", r.episodes},
+                              {"seed", r.seed},         {"time_limit", r.time_limit}, {"action_repeat", r.action_repeat},
+                              {"image_size", r.image_size}, {"supersample", r.supersample}, {"lookat", r.lookat},
+                              {"sensor_scale", r.sensor_scale}, {"render", std::to_string(render)}, {"expert", expert}};
+  const std::string text = key.dump();
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(text.data(), text.size())));
+  return hex;
+}
 
 double record_dataset(const DemoRequest& r, const fs::path& out) {
   const sim::Viewpoint view = sim::parse_viewpoint(r.view);
@@ -60,13 +103,7 @@ double record_dataset(const DemoRequest& r, const fs::path& out) {
   if (r.episodes < 1) throw UsageError("--episodes must be positive");
   if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
   agents::set_compute_threads(1);
-  sim::EnvConfig ec;
-  ec.env = r.env;
-  ec.start_view = view;
-  ec.fixed_camera = true;  // the expert's camera never moves; sensor actions are 0
-  ec.action_repeat = r.action_repeat;
-  ec.time_limit = r.time_limit;
-  ec.render_options.width = ec.render_options.height = r.image_size;
+  const sim::EnvConfig ec = demo_env_config(r);
   sim::Env env(ec);
   agents::DatasetInfo info;
   info.env = r.env;
@@ -125,11 +162,16 @@ agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohm
   base.action_repeat = sim_cfg.at("action_repeat");
   base.time_limit = config.at("run").at("time_limit");
   base.image_size = sim_cfg.at("image_size");
+  base.supersample = sim_cfg.at("supersample");
+  base.lookat = sim_cfg.at("lookat");
+  const auto scale = sim_cfg.at("sensor_scale").get<std::vector<double>>();
+  if (scale.size() != 3) throw UsageError("config key 'sim.sensor_scale' must list 3 numbers");
+  base.sensor_scale = {scale[0], scale[1], scale[2]};
   base.quiet = quiet;
-  // A cached file is reused only if it was made the same way (same expert weights too).
+  // A cached file is reused only if it was made the same way: its name carries the cache key
+  // (every setting, the renderer's and the expert's fingerprints), and its header must agree.
   auto ensure = [&](DemoRequest r, const std::string& tag) {
-    const fs::path file = data_dir() / (env + "-" + r.policy + "-" + r.view + "-" + std::to_string(r.episodes) + "ep-t" + std::to_string(r.time_limit) +
-                                        "-s" + std::to_string(r.image_size) + "-" + tag + ".h5");
+    const fs::path file = data_dir() / (env + "-" + r.policy + "-" + r.view + "-" + std::to_string(r.episodes) + "ep-" + tag + "-" + dataset_cache_key(r) + ".h5");
     // Matrix cells and cluster tasks may need the same file at once: one builds, the others wait.
     fs::create_directories(file.parent_path());
     const FileLock lock(file.string() + ".lock", true);

@@ -2,6 +2,7 @@
 // needs (cached under data/).
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -20,8 +21,18 @@ struct DemoRequest {
   int action_repeat = 2;
   int time_limit = 1000;
   int image_size = 64;
+  int supersample = 1;
+  std::string lookat = "torso";        // torso | com
+  std::array<double, 3> sensor_scale{1.0, 1.0, 1.0};
   bool quiet = false;
 };
+
+// What a cached dataset's name is keyed on: every setting that changes its pixels or actions
+// (env, policy, view, episodes, seed, time limit, action repeat, image size, supersampling,
+// look-at, sensor scale), a fingerprint of the renderer (a hash of one frame it draws with
+// these settings, so a changed renderer or OSMesa never reuses an old file) and of the expert
+// (its weights' hash and a hash of its action on that frame's state). 16 hex digits.
+std::string dataset_cache_key(const DemoRequest& request);
 
 // Records a dataset (agents/dataset.hpp schema) deterministically; returns the mean return.
 double record_dataset(const DemoRequest& request, const std::filesystem::path& out);

@@ -8,6 +8,9 @@
 #include <fstream>
 
 #include "agents/dataset.hpp"
+#include "benchmarks/config.hpp"
+#include "benchmarks/datasets.hpp"
+#include "benchmarks/methods.hpp"
 
 using namespace sb::agents;
 namespace fs = std::filesystem;
@@ -136,4 +139,36 @@ TEST_F(DatasetTest, WriterLeavesNothingBehindWhenAbandoned) {
   }  // destroyed without close()
   EXPECT_FALSE(fs::exists(dir / "half.h5"));
   EXPECT_FALSE(fs::exists(dir / "half.h5.tmp"));
+}
+
+// The dataset cache is keyed on everything that changes recorded pixels or actions: changing one
+// such setting builds a new file, changing it back reuses the first one untouched.
+TEST(DatasetCache, ChangingARenderSettingRebuildsChangingItBackReuses) {
+  const fs::path data = fs::temp_directory_path() / ("sb-cache-" + std::to_string(::getpid()));
+  fs::remove_all(data);
+  ::setenv("SENSORBENCH_DATA", data.c_str(), 1);
+  const auto& method = sb::bench::find_method("bc");
+  auto config_with = [&](const std::vector<std::string>& sets) { return sb::bench::resolve_config(method, "cheetah", "d3a90e-45", 0, "smoke", sets); };
+  const fs::path plain = sb::bench::prepare_datasets(method, config_with({}), "", true).expert_demos;
+  ASSERT_TRUE(fs::exists(plain));
+  const auto stamp = fs::last_write_time(plain);
+  for (const std::string& set : {"sim.supersample=2", "sim.lookat=\"com\"", "sim.image_size=32", "run.time_limit=60", "sim.action_repeat=4",
+                                 "sim.sensor_scale=[0.5,1,1]"}) {
+    SCOPED_TRACE(set);
+    const fs::path changed = sb::bench::prepare_datasets(method, config_with({set}), "", true).expert_demos;
+    EXPECT_NE(changed, plain);
+    EXPECT_TRUE(fs::exists(changed));
+  }
+  EXPECT_EQ(sb::bench::prepare_datasets(method, config_with({}), "", true).expert_demos, plain);
+  EXPECT_EQ(fs::last_write_time(plain), stamp);  // reused, not rebuilt
+  // A different renderer output (here: the supersampled one) is a different key even with the
+  // other settings equal, which is what keeps a changed renderer from reusing old files.
+  sb::bench::DemoRequest a, b;
+  a.env = b.env = "cheetah";
+  a.policy = b.policy = "random";
+  b.supersample = 2;
+  EXPECT_NE(sb::bench::dataset_cache_key(a), sb::bench::dataset_cache_key(b));
+  EXPECT_EQ(sb::bench::dataset_cache_key(a), sb::bench::dataset_cache_key(a));
+  ::unsetenv("SENSORBENCH_DATA");
+  fs::remove_all(data);
 }
