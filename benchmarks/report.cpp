@@ -225,6 +225,54 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
   write_file_atomic(out / "consistency.csv", s.str());
 }
 
+// summary.md: final.csv and consistency.csv as markdown tables, rounded for reading (returns to
+// 1 decimal, normalised returns to 3, camera errors to 2), so no table is typed by hand.
+std::string md_number(const std::string& cell, int decimals) {
+  if (cell.empty() || cell == "nan") return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, num(cell));
+  return buf;
+}
+
+void write_summary_md(const fs::path& out) {
+  std::ostringstream s;
+  const auto final_rows = read_csv(out / "final.csv");
+  auto col = [](const std::vector<std::string>& header, const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  s << "# Report summary\n\nWritten by `sensorbench report` from `final.csv` and `consistency.csv` beside this file; the CSVs hold every digit.\n\n";
+  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | normalised | camera error start -> final |\n"
+       "|---|---|---|---|---|---|---|---|\n";
+  if (!final_rows.empty()) {
+    const auto& h = final_rows[0];
+    for (std::size_t i = 1; i < final_rows.size(); ++i) {
+      const auto& r = final_rows[i];
+      const std::string privileged = r.at(col(h, "privileged")) == "1" ? " (privileged)" : "";
+      s << "| " << r.at(col(h, "env")) << " | " << r.at(col(h, "method")) << privileged << " | " << r.at(col(h, "view_label")) << " ("
+        << r.at(col(h, "view")) << ") | " << r.at(col(h, "seeds")) << " | " << r.at(col(h, "env_steps")) << " | "
+        << md_number(r.at(col(h, "return_mean")), 1) << " +- " << md_number(r.at(col(h, "return_std")), 1) << " | "
+        << md_number(r.at(col(h, "normalized_mean")), 3) << " | " << md_number(r.at(col(h, "view_error_start")), 2) << " -> "
+        << md_number(r.at(col(h, "view_error_final")), 2) << " |\n";
+    }
+  }
+  const auto cons = read_csv(out / "consistency.csv");
+  s << "\n## Table 1 layout (consistency.csv): return from each initial view, ours beside the paper's\n\n"
+       "| env | initial view | SENSOR (seeds) | V-MAIL (seeds) | paper SENSOR | paper V-MAIL |\n|---|---|---|---|---|---|\n";
+  if (!cons.empty()) {
+    const auto& h = cons[0];
+    auto pm = [&](const std::vector<std::string>& r, const std::string& m, const std::string& sd) {
+      return md_number(r.at(col(h, m)), 1) + " +- " + md_number(r.at(col(h, sd)), 1);
+    };
+    for (std::size_t i = 1; i < cons.size(); ++i) {
+      const auto& r = cons[i];
+      s << "| " << r.at(col(h, "env")) << " | " << r.at(col(h, "initial_view")) << " | " << pm(r, "sensor_mean", "sensor_std") << " ("
+        << r.at(col(h, "sensor_seeds")) << ") | " << pm(r, "vmail_mean", "vmail_std") << " (" << r.at(col(h, "vmail_seeds")) << ") | "
+        << pm(r, "paper_sensor_mean", "paper_sensor_std") << " | " << pm(r, "paper_vmail_mean", "paper_vmail_std") << " |\n";
+    }
+  }
+  write_file_atomic(out / "summary.md", s.str());
+}
+
 // Learning curves per env and view (mean +- pooled std), the expert and BC as dashed lines;
 // the camera's final error per env and view; the camera trajectory of each method's last eval.
 void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
@@ -428,6 +476,7 @@ int write_report(const ReportRequest& req) {
   write_final_csv(runs, out);
   write_curves_csv(runs, out);
   write_consistency_csv(runs, out);
+  write_summary_md(out);
   const int ablation_runs = write_ablation_report(root, out);
   const int robustness_episodes = write_robustness_report(root, out);
   if (req.figures) {

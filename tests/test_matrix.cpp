@@ -106,6 +106,14 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   EXPECT_EQ(final_rows[1][0], "walker");
   EXPECT_EQ(final_rows[1][3], "2");
   EXPECT_EQ(final_rows[1][4], "400");
+  // summary.md: the same rows as markdown, rounded; identical across reruns.
+  const std::string md = slurp(runs / "report1" / "summary.md");
+  EXPECT_EQ(md, slurp(runs / "report2" / "summary.md"));
+  EXPECT_NE(md.find("| walker | trivial |"), std::string::npos) << md;
+  EXPECT_NE(md.find("## Table 1 layout"), std::string::npos) << md;
+  std::size_t table_rows = 0;
+  for (std::size_t p = md.find("| trivial |"); p != std::string::npos; p = md.find("| trivial |", p + 1)) ++table_rows;
+  EXPECT_EQ(table_rows, 4u);
   fs::remove_all(runs);
 }
 
