@@ -40,6 +40,11 @@ int main(int argc, char** argv) {
   sb::bench::add_camera_study_command(app);
   sb::bench::add_screen_table_command(app);
   sb::bench::add_tune_command(app);
+  // Bad input, an unwritable path, a corrupt file: one line on stderr, exit 2.
+  const auto bad_input = [](const std::exception& e) {
+    std::cerr << "sensorbench: error: " << e.what() << "\n";
+    return 2;
+  };
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -64,21 +69,15 @@ int main(int argc, char** argv) {
     std::cerr << "sensorbench: error: " << e.what() << " (see --help)\n";
     return 2;
   } catch (const sb::bench::UsageError& e) {
-    std::cerr << "sensorbench: error: " << e.what() << "\n";
-    return 2;
+    return bad_input(e);
   } catch (const sb::agents::DatasetError& e) {
-    std::cerr << "sensorbench: error: " << e.what() << "\n";
-    return 2;
-  } catch (const sb::agents::StorageError& e) {
-    std::cerr << "sensorbench: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::filesystem::filesystem_error& e) {
-    // A path the user named that cannot be read or created (a missing or read-only parent).
-    std::cerr << "sensorbench: error: " << e.what() << "\n";
-    return 2;
+    return bad_input(e);
+  } catch (const sb::agents::StorageError& e) {  // a learner's file that cannot be written whole
+    return bad_input(e);
+  } catch (const std::filesystem::filesystem_error& e) {  // a path the user named that cannot be read or created
+    return bad_input(e);
   } catch (const std::invalid_argument& e) {
-    std::cerr << "sensorbench: error: " << e.what() << "\n";
-    return 2;
+    return bad_input(e);
   } catch (const std::exception& e) {
     std::cerr << "sensorbench: failed: " << e.what() << "\n";
     return 1;

@@ -24,18 +24,23 @@ inline std::filesystem::path fresh_dir(const std::string& name) {
   return dir;
 }
 
+// In a forked child: becomes build/sensorbench ARGS (exit 127 if that fails).
+[[noreturn]] inline void exec_binary(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  std::string bin = SB_BINARY;
+  argv.push_back(bin.data());
+  std::vector<std::string> copy = args;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(bin.c_str(), argv.data());
+  ::_exit(127);
+}
+
 // Runs build/sensorbench ARGS; returns its exit code (or 0 at once with wait = false).
 inline int run_binary(const std::vector<std::string>& args, pid_t* child = nullptr, bool wait = true) {
   const pid_t pid = ::fork();
   if (pid == 0) {
-    std::vector<char*> argv;
-    std::string bin = SB_BINARY;
-    argv.push_back(bin.data());
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    ::_exit(127);
+    exec_binary(args);
   }
   if (child) *child = pid;
   if (!wait) return 0;
@@ -59,14 +64,7 @@ inline int run_binary_limited(const std::vector<std::string>& args, std::string*
     ::dup2(fd, 2);
     const int null_fd = ::open("/dev/null", O_WRONLY);
     ::dup2(null_fd, 1);
-    std::vector<char*> argv;
-    std::string bin = SB_BINARY;
-    argv.push_back(bin.data());
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(bin.c_str(), argv.data());
-    ::_exit(127);
+    exec_binary(args);
   }
   int status = 0;
   ::waitpid(pid, &status, 0);
