@@ -494,7 +494,7 @@ TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {
     const nlohmann::json cfg = bench::resolve_config(bench::find_method(method), "walker", "d5a60e-20", 0, "smoke", {});
     agents::DataPaths data;
     data.expert_demos = demos;
-    test::expect_checkpoint_round_trip(cfg, data, dir / (std::string("ck-") + method), {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000});
+    test::expect_checkpoint_round_trip(cfg, data, dir / (std::string("ck-") + method), {.warm_episodes = 3, .updates = 2, .total_env_steps = 1000, .episode_dir = {}});
   }
   // With an episode store (as in a run): the checkpoint holds no images, the episodes come back
   // from the store, and the run continues identically.
