@@ -337,11 +337,7 @@ std::string eval_without_wall(const fs::path& file) {
 TEST(Faults, NonFiniteLossStopsTheRunAndResumeGoesOnFromTheLastGoodCheckpoint) {
   const fs::path clean = fresh_dir("nan-clean"), run = fresh_dir("nan-run");
   const std::vector<std::string> base = {"train", "--method", "trivial", "--env", "cheetah", "--preset", "smoke", "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    auto a = base;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return sb::test::with_args(base, extra); };
   ASSERT_EQ(run_binary(with({"--out", clean.string()})), 0);
   std::string err;
   EXPECT_EQ(sb::test::run_binary_limited(with({"--out", run.string(), "--set", "run.fault_nan_at_update=25"}), &err), 1);
@@ -359,11 +355,7 @@ TEST(Faults, NonFiniteLossStopsTheRunAndResumeGoesOnFromTheLastGoodCheckpoint) {
   // SENSOR: the world-model loss, caught inside train(); the resumption may lower a learning rate.
   const fs::path sensor = fresh_dir("nan-sensor");
   const std::vector<std::string> s = {"train", "--method", "sensor", "--env", "cheetah", "--preset", "smoke", "--quiet", "--out", sensor.string()};
-  auto s_with = [&](std::vector<std::string> extra) {
-    auto a = s;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto s_with = [&](const std::vector<std::string>& extra) { return sb::test::with_args(s, extra); };
   EXPECT_EQ(sb::test::run_binary_limited(s_with({"--set", "run.fault_nan_at_update=5"}), &err), 1);
   EXPECT_TRUE(one_line(err)) << err;
   EXPECT_NE(err.find("model_loss is nan at update 5"), std::string::npos) << err;
@@ -380,11 +372,7 @@ TEST(Faults, NonFiniteLossStopsTheRunAndResumeGoesOnFromTheLastGoodCheckpoint) {
 TEST(Faults, CheckpointWriteFailingPartWayKeepsThePreviousOneAndResumes) {
   const fs::path clean = fresh_dir("disk-clean"), run = fresh_dir("disk-run");
   const std::vector<std::string> base = {"train", "--method", "sensor", "--env", "cheetah", "--preset", "smoke", "--quiet"};
-  auto with = [&](std::vector<std::string> extra) {
-    auto a = base;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
+  auto with = [&](const std::vector<std::string>& extra) { return sb::test::with_args(base, extra); };
   // SENSOR's eps schedule depends on the budget, so the clean run also goes 200 steps, then 400.
   ASSERT_EQ(run_binary(with({"--out", clean.string(), "--steps", "200"})), 0);
   ASSERT_EQ(run_binary(with({"--out", clean.string(), "--resume"})), 0);

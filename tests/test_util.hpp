@@ -78,6 +78,12 @@ inline int run_binary_limited(const std::vector<std::string>& args, std::string*
   return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
 }
 
+// base followed by extra: one command line and its variations.
+inline std::vector<std::string> with_args(std::vector<std::string> base, const std::vector<std::string>& extra) {
+  base.insert(base.end(), extra.begin(), extra.end());
+  return base;
+}
+
 // A file's bytes.
 inline std::string slurp(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
