@@ -3,7 +3,7 @@
 # small preset, seed 0, one thread per run, two runs at a time): each round is one
 # scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
 # build/sensorbench at that commit). Resumable: rerun the same round after a kill.
-#   scripts/issue15-screen.sh ROUND      (ROUND: 2, 3, 4, 5)
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 6)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=runs/camera-screen steps=20000
@@ -18,9 +18,10 @@ case ${1:?usage: $0 ROUND} in
      scripts/camera-screen.sh $b $steps $out "combo2|$c" "combo2-upd200|$c --set run.updates_per_train=200" ;;
   5) b=/work/bin/sensorbench-b714712
      scripts/camera-screen.sh $b $steps $out "pess1|--set agent.pessimism=1" "pess10|--set agent.pessimism=10" ;;
-  6) b=/work/bin/sensorbench-b714712
-     d="--set agent.disc_lr=8e-4 --set agent.gp_weight=0.1"
-     scripts/camera-screen.sh $b $steps $out "strongD|$d" \
-       "strongD-pess10-lambda|$d --set agent.pessimism=10 --set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100" ;;
+  # Round 6: the discriminator's signal (D stayed at chance in rounds 2-5), on top of the only
+  # variant that ended inside the pose box (combo2-upd200).
+  6) b=/work/bin/sensorbench-0e4c938
+     c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep --set run.updates_per_train=200"
+     scripts/camera-screen.sh $b $steps $out "c2u-strongD|$c --set agent.disc_lr=8e-4 --set agent.gp_weight=0.1" ;;
   *) echo "issue15-screen: unknown round '$1'" >&2; exit 2 ;;
 esac

@@ -9,9 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 
 namespace sb::test {
 

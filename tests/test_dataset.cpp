@@ -8,9 +8,9 @@
 #include <fstream>
 
 #include "agents/dataset.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
 
 using namespace sb::agents;
 namespace fs = std::filesystem;

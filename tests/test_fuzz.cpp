@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "benchmarks/config.hpp"
+#include "benchmarks/harness/config.hpp"
 #include "tests/test_util.hpp"
 
 namespace fs = std::filesystem;

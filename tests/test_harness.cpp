@@ -11,13 +11,13 @@
 #include <sstream>
 #include <thread>
 
-#include "benchmarks/cli_error.hpp"
-#include "benchmarks/config.hpp"
+#include "benchmarks/harness/usage_error.hpp"
+#include "benchmarks/harness/config.hpp"
 #include "agents/dataset.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 #include "sim/viewpoint.hpp"
 #include "tests/learner_checks.hpp"
 #include "tests/test_util.hpp"
@@ -92,7 +92,7 @@ TEST(Config, RejectsUnknownKeysAndWrongTypesWithTheirPath) {
   EXPECT_NE(error_of([&] { resolve({"novalue"}); }).find("key=value"), std::string::npos);
   EXPECT_NE(error_of([&] { resolve({"run.env_steps=0"}); }).find("run.env_steps"), std::string::npos);
   EXPECT_NE(error_of([&] { resolve_config(sac, "walker", "d3a90e-45", 0, "nosuch", {}); }).find("unknown preset 'nosuch'"), std::string::npos);
-  EXPECT_NE(error_of([] { find_method("dreamer"); }).find("unknown method 'dreamer'"), std::string::npos);
+  EXPECT_NE(error_of([] { find_method("nosuch"); }).find("unknown method 'nosuch'"), std::string::npos);
   // Integral floats are fine for integer keys; integers are fine for float keys.
   EXPECT_EQ(error_of([&] { resolve({"agent.batch_size=64.0", "agent.gamma=1"}); }), "");
 }
@@ -258,10 +258,29 @@ TEST(RunLoop, CorruptCheckpointIsAUsageError) {
   const fs::path dir = fresh_dir("corrupt");
   const std::vector<std::string> args = {"train", "--method", "sac-state", "--env", "walker", "--preset", "smoke", "--quiet", "--out", dir.string()};
   ASSERT_EQ(run_binary(args), 0);
-  for (const auto& e : fs::directory_iterator(dir / "checkpoints")) std::ofstream(e.path() / "actor.pt", std::ios::trunc) << "garbage";
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints")) std::ofstream(e.path() / "sac_policy.pt", std::ios::trunc) << "garbage";
   std::vector<std::string> resume = args;
   resume.push_back("--resume");
   EXPECT_EQ(run_binary(resume), 2);
+  fs::remove_all(dir);
+}
+
+// A checkpoint file overwritten in place (same size, a few bytes changed: it may still load, and
+// random bytes in an optimiser's moments diverge the run updates later) is refused on resume by
+// the hash harness.json recorded for it: exit 2, one line naming the file.
+TEST(RunLoop, CheckpointFileChangedInPlaceIsRefusedByItsHash) {
+  const fs::path dir = fresh_dir("hash");
+  const std::vector<std::string> args = {"train", "--method", "sac-state", "--env", "walker", "--preset", "smoke", "--quiet", "--out", dir.string()};
+  ASSERT_EQ(run_binary(args), 0);
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints")) {
+    std::fstream f(e.path() / "sac_actor_opt.pt", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(e.path() / "sac_actor_opt.pt") / 2));
+    f.write("\x7f\x7f\x7f\x7f", 4);
+  }
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited(sb::test::with_args(args, {"--resume"}), &err), 2);
+  EXPECT_NE(err.find("sac_actor_opt.pt has changed since it was written"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   fs::remove_all(dir);
 }
 
@@ -404,4 +423,29 @@ TEST(Faults, UncreatableRunDirectoryIsBadInput) {
   EXPECT_TRUE(one_line(err)) << err;
   EXPECT_NE(err.find("cannot create the run directory"), std::string::npos) << err;
   fs::remove_all(root);
+}
+
+// The shipped state experts (exported before the expert learner moved onto the shared SAC
+// core) still load and act exactly as when they were shipped: every episode's return of their
+// 10-episode evaluation (results/experts/<env>-eval10.json) again, to 1e-9.
+TEST(Experts, ShippedExpertsScoreAsTheirShippedEvaluation) {
+  for (const std::string env : {"cheetah", "walker"}) {
+    const fs::path weights = experts_dir() / (env + ".pt");
+    const json shipped = json::parse(sb::test::slurp(experts_dir() / (env + "-eval10.json")));
+    const std::string cmd = std::string(SB_BINARY) + " eval --method sac-state --checkpoint " + weights.string() + " --env " + env +
+                            " --episodes 10 --json 2>/dev/null";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string out, last;
+    char buf[4096];
+    while (std::fgets(buf, sizeof buf, pipe)) out += buf;
+    ASSERT_EQ(::pclose(pipe), 0) << env;
+    std::istringstream lines(out);
+    for (std::string line; std::getline(lines, line);)
+      if (!line.empty()) last = line;
+    const json now = json::parse(last);
+    ASSERT_EQ(now["returns"].size(), shipped["returns"].size()) << env;
+    for (std::size_t i = 0; i < shipped["returns"].size(); ++i)
+      EXPECT_NEAR(now["returns"][i].get<double>(), shipped["returns"][i].get<double>(), 1e-9) << env << " episode " << i;
+  }
 }

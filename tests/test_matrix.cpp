@@ -6,11 +6,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "benchmarks/cli_error.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/file_lock.hpp"
-#include "benchmarks/matrix.hpp"
-#include "benchmarks/report.hpp"
+#include "benchmarks/harness/usage_error.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/file_lock.hpp"
+#include "benchmarks/scale/matrix.hpp"
+#include "benchmarks/report/report.hpp"
 #include "tests/test_util.hpp"
 
 using namespace sb::bench;

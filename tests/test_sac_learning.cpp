@@ -5,10 +5,10 @@
 
 #include <filesystem>
 
-#include "benchmarks/config.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 
 using namespace sb::bench;
 namespace fs = std::filesystem;
@@ -18,7 +18,7 @@ TEST(SacLearning, BeatsRandomOnWalkerWithin50kSteps) {
   fs::remove_all(dir);
   RunRequest req;
   req.config = resolve_config(find_method("sac-state"), "walker", "d3a90e-45", 0, "small",
-                              {"run.env_steps=50000", "run.eval_every=25000", "run.eval_episodes=3", "agent.random_steps=2000"});
+                              {"run.env_steps=50000", "run.eval_every=25000", "run.eval_episodes=3", "agent.random_steps=2000", "agent.update_after=2000"});
   req.dir = dir;
   req.quiet = true;
   run_training(req);

@@ -14,11 +14,11 @@
 #include "agents/sensor/objectives.hpp"
 #include "agents/sensor/sensor_agent.hpp"
 #include "agents/world_model/world_model.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 #include "tests/learner_checks.hpp"
 
 using namespace sb;
@@ -372,6 +372,37 @@ TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
   ctx.config["pessimism"] = 0.0;
   EXPECT_FALSE(agents::sensor_iterations(ctx, 1).front().count("prior_loss"));
   ctx.config["prior_heads"] = 1;
+  EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
+}
+
+// dreamer (agent.reward_source = env): the reward head learns the env's reward with the world
+// model, no discriminator trains, and the losses reach what Dreamer's do.
+TEST(SensorAgent, DreamerRewardHeadLearnsTheEnvRewardWithoutADiscriminator) {
+  agents::LearnerContext ctx = smoke_context("dreamer");
+  ctx.config["prefill"] = 0;
+  ctx.config["model_lr"] = 1e-3;
+  torch::manual_seed(5);
+  const auto steps = agents::sensor_iterations(ctx, 40);
+  ASSERT_TRUE(steps.front().count("reward_loss"));
+  double first = 0, last = 0;
+  for (int i = 0; i < 5; ++i) first += steps[i].at("reward_loss"), last += steps[steps.size() - 1 - i].at("reward_loss");
+  EXPECT_LT(last, 0.7 * first);  // synthetic reward: the first action that led to the step
+  for (const char* d : {"d_loss", "d_expert", "d_imagined", "gp", "eps", "reward_head_std"}) EXPECT_FALSE(steps.back().count(d)) << d;
+  EXPECT_EQ(steps.back().at("discriminator_ms"), 0.0);
+  EXPECT_TRUE(std::isfinite(steps.back().at("reward")));
+  auto reach = agents::sensor_gradient_reach(smoke_context("dreamer"));
+  for (const char* g : {"encoder", "rssm", "decoder", "reward_head"}) EXPECT_TRUE(reach["world_model"][g]) << g;
+  EXPECT_FALSE(reach["world_model"]["policy"]);
+  EXPECT_FALSE(reach["world_model"]["critic"]);
+  EXPECT_FALSE(reach.count("discriminator"));
+  EXPECT_TRUE(reach["actor"]["policy"]);  // through the reward head and the dynamics
+  EXPECT_FALSE(reach["actor"]["encoder"]);
+  EXPECT_TRUE(reach["critic"]["critic"]);
+  EXPECT_FALSE(reach["critic"]["policy"]);
+  EXPECT_FALSE(reach["actor_input"]["first_action"]);
+  // The sensor family keeps its discriminator and has no reward head.
+  EXPECT_FALSE(agents::sensor_iterations(smoke_context("vmail"), 1).front().count("reward_loss"));
+  ctx.config["reward_source"] = "oracle";
   EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
 }
 

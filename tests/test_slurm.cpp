@@ -8,9 +8,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "benchmarks/cli_error.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/slurm.hpp"
+#include "benchmarks/harness/usage_error.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/scale/slurm.hpp"
 #include "tests/test_util.hpp"
 
 using namespace sb::bench;

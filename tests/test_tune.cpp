@@ -13,14 +13,14 @@
 #include <set>
 #include <sstream>
 
-#include "benchmarks/cli_error.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/matrix.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/report_extra.hpp"
-#include "benchmarks/run_loop.hpp"
-#include "benchmarks/tune.hpp"
+#include "benchmarks/harness/usage_error.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/scale/matrix.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/report/report_extra.hpp"
+#include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/scale/tune.hpp"
 #include "sim/viewpoint.hpp"
 #include "tests/test_util.hpp"
 

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "benchmarks/cli_error.hpp"
+#include "benchmarks/harness/usage_error.hpp"
 
 namespace sb::test {
 

@@ -3,6 +3,8 @@
 //   vmail             fixed camera, one actor, one discriminator, plain D reward (V-MAIL)
 //   vmail-as          V-MAIL with camera actions from its single actor
 //   sensor-decoupled  SENSOR with two RSSMs (motor, sensor) and a joint decoder
+//   dreamer           Dreamer v1 on the env's reward (a reward head instead of discriminators):
+//                     the family's true-reward control, fixed camera
 #pragma once
 
 #include <map>
@@ -17,6 +19,7 @@ MethodInfo sensor_method();
 MethodInfo vmail_method();
 MethodInfo vmail_as_method();
 MethodInfo sensor_decoupled_method();
+MethodInfo dreamer_method();
 
 // Test support: for an agent built from `ctx` and fed synthetic episodes, which parameter
 // groups (encoder, rssm, decoder, policy, critic, discriminator) get a non-zero gradient

@@ -88,6 +88,12 @@ struct SensorConfig {
   // The actor's input in imagination: false = stop_gradient(feature) (Dreamer, V-MAIL); true =
   // the gradient also flows through the actor's input back along the imagined trajectory.
   bool actor_input_grad = false;
+  // Where the actors' reward comes from: "discriminator" = the imitation reward of the D
+  // ensemble (SENSOR, V-MAIL); "env" = a reward head on the world model's features, trained on
+  // the env's reward with the world model (Dreamer v1: 0.5 (r - r_hat)^2), the reward of
+  // imagined step t that of the state it reaches. No discriminator, no expert data (dreamer).
+  std::string reward_source = "discriminator";
+  int reward_units = 400, reward_layers = 2;
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -113,6 +119,9 @@ struct SensorConfig {
     if (gp_mix != "all" && gp_mix != "min") throw std::invalid_argument("config key 'agent.gp_mix' must be all or min");
     if (!(prefill_sensor_scale >= 0 && prefill_sensor_scale <= 1))
       throw std::invalid_argument("config key 'agent.prefill_sensor_scale' must be in [0, 1]");
+    if (reward_source != "discriminator" && reward_source != "env")
+      throw std::invalid_argument("config key 'agent.reward_source' must be discriminator or env");
+    if (reward_units < 1 || reward_layers < 0) throw std::invalid_argument("agent.reward_units must be >= 1 and agent.reward_layers >= 0");
     if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
       throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
   }
@@ -123,7 +132,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, se
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
                                    disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
                                    prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad, return_kind, lambda,
-                                   target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads)
+                                   target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads,
+                                   reward_source, reward_units, reward_layers)
 
 inline SensorConfig parse_sensor_config(const nlohmann::json& j) {
   SensorConfig c = j.get<SensorConfig>();

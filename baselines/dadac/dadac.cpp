@@ -18,7 +18,7 @@
 
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 #include "baselines/dadac/discriminator.hpp"
 
 namespace sb::baselines {
@@ -38,8 +38,8 @@ struct DadacConfig {
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(DadacConfig, sac, active_camera, disc_features, disc_hidden, disc_lr, gp_lambda, expert_batch)
 
-common::SacConfig default_sac() {
-  common::SacConfig c;  // the core's defaults are already DAC's
+agents::sac::SacConfig default_sac() {
+  agents::sac::SacConfig c;  // the core's defaults are already DAC's
   c.input = "pixels";
   c.frame_stack = 3;
   return c;
@@ -56,7 +56,7 @@ class Dadac final : public agents::Learner {
  public:
   explicit Dadac(const agents::LearnerContext& ctx)
       : cfg_(ctx.config.get<DadacConfig>()),
-        core_(common::SacConfig::from_json(cfg_.sac), spec(ctx, cfg_), ctx.seed),
+        core_(agents::sac::SacConfig::from_json(cfg_.sac), spec(ctx, cfg_), ctx.seed),
         disc_(core_.encoded_dims(), cfg_.disc_features, cfg_.disc_hidden),
         disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
     if (core_.config().input != "pixels") throw std::invalid_argument("config key 'agent.sac.input': DA-DAC learns from pixels");
@@ -65,7 +65,7 @@ class Dadac final : public agents::Learner {
     if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);  // evaluation alone needs no data
   }
 
-  static common::CoreSpec spec(const agents::LearnerContext& ctx, const DadacConfig& c) {
+  static agents::sac::CoreSpec spec(const agents::LearnerContext& ctx, const DadacConfig& c) {
     return {.action_dims = ctx.env.motor_dims + (c.active_camera ? ctx.env.sensor_dims : 0),
             .proprio_dims = ctx.env.proprio_size,
             .image_size = ctx.env.image_size,
@@ -76,9 +76,9 @@ class Dadac final : public agents::Learner {
     const agents::Dataset ds = agents::read_dataset(file);
     long obs = 0;
     for (const auto& ep : ds.episodes) obs += static_cast<long>(ep.actions.size());
-    const common::ReplaySpec& s = core_.replay().spec();
-    expert_ = std::make_unique<common::Replay>(
-        common::ReplaySpec{.capacity = std::max(obs, 2L), .image_size = s.image_size, .proprio_dims = s.proprio_dims, .action_dims = s.action_dims,
+    const agents::sac::ReplaySpec& s = core_.replay().spec();
+    expert_ = std::make_unique<agents::sac::Replay>(
+        agents::sac::ReplaySpec{.capacity = std::max(obs, 2L), .image_size = s.image_size, .proprio_dims = s.proprio_dims, .action_dims = s.action_dims,
                            .max_stack = s.max_stack});
     expert_->add_dataset(ds);
   }
@@ -96,7 +96,7 @@ class Dadac final : public agents::Learner {
     auto ms_since = [](Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); };
     for (int u = 0; u < updates; ++u) {
       const auto t0 = Clock::now();
-      const common::ReplayBatch batch = core_.sample();
+      const agents::sac::ReplayBatch batch = core_.sample();
       // Discriminator step: expert stacks (any reached observation, t >= 1) vs the reached
       // observations o_{t+1} of the first e agent transitions.
       const torch::Tensor expert_pos = expert_->sample_positions(e, core_.rng(), 1);
@@ -110,7 +110,7 @@ class Dadac final : public agents::Learner {
 
       const auto t1 = Clock::now();
       double reward_ms = 0.0;
-      agents::Scalars s = core_.update(batch, [&](const common::ReplayBatch& b) {
+      agents::Scalars s = core_.update(batch, [&](const agents::sac::ReplayBatch& b) {
         const auto t2 = Clock::now();
         torch::Tensor r = dadac::dac_rewards(core_, disc_, b);
         reward_ms = ms_since(t2);
@@ -144,10 +144,10 @@ class Dadac final : public agents::Learner {
 
  private:
   DadacConfig cfg_;
-  common::SacCore core_;
+  agents::sac::SacCore core_;
   dadac::Discriminator disc_;
   torch::optim::Adam disc_opt_;
-  std::unique_ptr<common::Replay> expert_;
+  std::unique_ptr<agents::sac::Replay> expert_;
 };
 
 agents::MethodInfo make_method(bool active_camera) {

@@ -1,23 +1,25 @@
 #include "baselines/dadac/discriminator.hpp"
 
 #include "agents/nn.hpp"
+#include "agents/sac/pixel_nets.hpp"
+#include "baselines/common/gradient_penalty.hpp"
 
 namespace sb::baselines::dadac {
 
 DiscriminatorImpl::DiscriminatorImpl(int encoded_dims, int feature_dims, const std::vector<int>& hidden) {
-  trunk = register_module("trunk", common::feature_trunk(encoded_dims, feature_dims));
+  trunk = register_module("trunk", agents::sac::feature_trunk(encoded_dims, feature_dims));
   net = register_module("net", agents::nn::mlp(feature_dims, hidden, 1, agents::nn::Act::kReLU));
-  common::drq_init(*this);  // orthogonal, as DAC and DrQ-v2 initialise theirs
+  agents::sac::drq_init(*this);  // orthogonal, as DAC and DrQ-v2 initialise theirs
 }
 
 torch::Tensor DiscriminatorImpl::forward(const torch::Tensor& encoded) { return net->forward(trunk->forward(encoded)); }
 
-torch::Tensor disc_inputs(common::SacCore& core, const common::Replay& replay, const torch::Tensor& pos, bool augment) {
+torch::Tensor disc_inputs(agents::sac::SacCore& core, const agents::sac::Replay& replay, const torch::Tensor& pos, bool augment) {
   torch::NoGradGuard no_grad;
   return core.encode(core.inputs(replay, pos, augment));
 }
 
-torch::Tensor dac_rewards(common::SacCore& core, Discriminator& disc, const common::ReplayBatch& batch) {
+torch::Tensor dac_rewards(agents::sac::SacCore& core, Discriminator& disc, const agents::sac::ReplayBatch& batch) {
   // All n reached observations in one pass: positions o_{t+1}, ..., o_{t+n} (row-major [B, n]).
   const torch::Tensor reached = batch.pos.narrow(1, 1, batch.n).reshape({-1});
   torch::NoGradGuard no_grad;

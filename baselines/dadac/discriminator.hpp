@@ -6,7 +6,7 @@
 
 #include <vector>
 
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 
 namespace sb::baselines::dadac {
 
@@ -26,12 +26,12 @@ struct DiscriminatorImpl : torch::nn::Module {
 TORCH_MODULE(Discriminator);
 
 // What D sees of frame stacks at replay positions: the core's encoder output, no grad.
-torch::Tensor disc_inputs(common::SacCore& core, const common::Replay& replay, const torch::Tensor& pos, bool augment);
+torch::Tensor disc_inputs(agents::sac::SacCore& core, const agents::sac::Replay& replay, const torch::Tensor& pos, bool augment);
 
 // DAC's ("airl") reward of a sampled batch, recomputed with the current D: column i is
 // logit D(o_{t+i+1}) = log D - log(1 - D) of the observation the transition reached,
 // without augmentation (a reward is a function of the state). [B, n].
-torch::Tensor dac_rewards(common::SacCore& core, Discriminator& disc, const common::ReplayBatch& batch);
+torch::Tensor dac_rewards(agents::sac::SacCore& core, Discriminator& disc, const agents::sac::ReplayBatch& batch);
 
 struct DiscLoss {
   torch::Tensor total, bce, gp, expert_logit, policy_logit;

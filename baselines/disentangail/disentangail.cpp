@@ -18,7 +18,7 @@
 
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 #include "baselines/disentangail/discriminator.hpp"
 #include "baselines/disentangail/learner.hpp"
 
@@ -30,8 +30,8 @@ using json = nlohmann::json;
 // The reference's learner (training_notebook.ipynb): SAC 256-256, lr 1e-3, batch 256,
 // gamma 0.99, polyak 0.995, entropy coefficient from 0.2 toward -|A|, a 10,000-transition
 // buffer, 5000 random steps, training from 512 steps, one-step TD.
-common::SacConfig default_state_sac() {
-  common::SacConfig c;
+agents::sac::SacConfig default_state_sac() {
+  agents::sac::SacConfig c;
   c.input = "state";
   c.hidden = {256, 256};
   c.actor_lr = c.critic_lr = c.alpha_lr = 1e-3;
@@ -47,8 +47,8 @@ common::SacConfig default_state_sac() {
 }
 
 // The image learner: the core's DrQ-v2-style pixel SAC as it comes.
-common::SacConfig default_pixel_sac() {
-  common::SacConfig c;
+agents::sac::SacConfig default_pixel_sac() {
+  agents::sac::SacConfig c;
   c.input = "pixels";
   return c;
 }
@@ -59,7 +59,7 @@ LearnerConfig parse_learner_config(const json& j) {
   if (c.learner != "state" && c.learner != "pixels")
     throw std::invalid_argument("agent.learner must be state or pixels (got '" + c.learner + "')");
   const std::string section = c.learner == "state" ? "sac_state" : "sac_pixels";
-  c.sac = common::SacConfig::from_json(j.at(section));
+  c.sac = agents::sac::SacConfig::from_json(j.at(section));
   if (c.sac.input != c.learner) throw std::invalid_argument("agent." + section + ".input must be " + c.learner);
   c.disc = parse_discriminator(j.at("discriminator"));
   c.disc_updates_per_update = j.at("disc_updates_per_update").get<double>();
@@ -78,7 +78,7 @@ json default_agent_config() {
 namespace {
 
 // A dataset as a replay of its episodes (frames once, stacks assembled on reading).
-std::unique_ptr<common::Replay> dataset_replay(const fs::path& file, int image_size, int proprio_dims, int stack) {
+std::unique_ptr<agents::sac::Replay> dataset_replay(const fs::path& file, int image_size, int proprio_dims, int stack) {
   const agents::Dataset ds = agents::read_dataset(file);
   if (ds.image_size != image_size)
     throw agents::DatasetError("dataset '" + file.string() + "' has " + std::to_string(ds.image_size) + "-pixel images, the run uses " +
@@ -86,12 +86,12 @@ std::unique_ptr<common::Replay> dataset_replay(const fs::path& file, int image_s
   long observations = 0;
   for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
   if (observations < 2) throw agents::DatasetError("dataset '" + file.string() + "' holds no transitions");
-  common::ReplaySpec spec;
+  agents::sac::ReplaySpec spec;
   spec.capacity = observations;
   spec.image_size = image_size;
   spec.proprio_dims = proprio_dims;
   spec.max_stack = stack;
-  auto replay = std::make_unique<common::Replay>(spec);
+  auto replay = std::make_unique<agents::sac::Replay>(spec);
   replay->add_dataset(ds);
   return replay;
 }
@@ -100,12 +100,12 @@ std::unique_ptr<common::Replay> dataset_replay(const fs::path& file, int image_s
 
 DisentanGail::DisentanGail(const agents::LearnerContext& ctx)
     : cfg_(parse_learner_config(ctx.config)), image_size_(ctx.env.image_size), proprio_dims_(ctx.env.proprio_size), disc_(cfg_.disc, image_size_) {
-  common::CoreSpec spec;
+  agents::sac::CoreSpec spec;
   spec.action_dims = sim::kMotorDims;
   spec.proprio_dims = proprio_dims_;
   spec.image_size = image_size_;  // the discriminator reads the agent's frames even with a state learner
   spec.max_stack = std::max(cfg_.disc.stack, cfg_.sac.input == "pixels" ? cfg_.sac.frame_stack : 1);
-  core_ = std::make_unique<common::SacCore>(cfg_.sac, spec, ctx.seed);
+  core_ = std::make_unique<agents::sac::SacCore>(cfg_.sac, spec, ctx.seed);
   const long capacity = core_->replay().spec().capacity;
   cache_latents_ = torch::zeros({capacity, disc_.pre->frame_dims});
   cache_pos_ = torch::full({capacity}, -1L, torch::kInt64);
@@ -124,7 +124,7 @@ sim::Action DisentanGail::act(const sim::Observation& obs, bool deterministic) {
 void DisentanGail::observe(const sim::Observation& obs, const sim::Action& action, const sim::Step& step) { core_->observe(obs, action, step); }
 
 torch::Tensor DisentanGail::sample_stacks(disentangail::Source source, int batch) {
-  const common::Replay* replay = nullptr;
+  const agents::sac::Replay* replay = nullptr;
   switch (source) {
     case Source::kAgent: replay = &core_->replay(); break;
     case Source::kExpert: replay = expert_.get(); break;
@@ -160,7 +160,7 @@ torch::Tensor DisentanGail::agent_latents(const torch::Tensor& pos) {
   return cache_latents_.index_select(0, slots).view({pos.size(0), -1});
 }
 
-torch::Tensor DisentanGail::batch_rewards(const common::ReplayBatch& b) {
+torch::Tensor DisentanGail::batch_rewards(const agents::sac::ReplayBatch& b) {
   // Column i: the transition o_{t+i} -> o_{t+i+1}, judged on the stack ending at o_{t+i+1}.
   const torch::Tensor next = b.pos.narrow(1, 1, b.n).contiguous().flatten();
   return disc_.reward_from_latents(agent_latents(next)).view({b.size(), b.n});
@@ -195,7 +195,7 @@ agents::Scalars DisentanGail::train(int updates, const agents::TrainProgress&) {
   out["disc_ms"] = std::chrono::duration<double, std::milli>(t1 - t0).count() / d_updates;  // per discriminator update
 
   agents::Scalars sac_sums;
-  const common::RewardFn reward = [this](const common::ReplayBatch& b) { return batch_rewards(b); };
+  const agents::sac::RewardFn reward = [this](const agents::sac::ReplayBatch& b) { return batch_rewards(b); };
   for (int u = 0; u < updates; ++u)
     for (const auto& [k, v] : core_->update(reward)) sac_sums[k] += v;
   for (const auto& [k, v] : sac_sums) out[k] = v / updates;

@@ -9,14 +9,14 @@
 #include <string>
 
 #include "agents/learner.hpp"
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 #include "baselines/disentangail/discriminator.hpp"
 
 namespace sb::baselines::disentangail {
 
 struct LearnerConfig {
   std::string learner = "state";        // "state": SAC on proprio (privileged, the reference's); "pixels": image SAC
-  common::SacConfig sac;                // agent.sac_state or agent.sac_pixels, whichever `learner` names
+  agents::sac::SacConfig sac;                // agent.sac_state or agent.sac_pixels, whichever `learner` names
   DiscriminatorConfig disc;             // agent.discriminator
   double disc_updates_per_update = 1.0; // discriminator (and MINE) updates per SAC update
 };
@@ -39,7 +39,7 @@ class DisentanGail final : public agents::Learner {
   void import_policy(const std::filesystem::path& file) override;
 
   // The reward hook the core calls on every sampled batch: [B, n] from the current networks.
-  torch::Tensor batch_rewards(const common::ReplayBatch& batch);
+  torch::Tensor batch_rewards(const agents::sac::ReplayBatch& batch);
   // Encoder-mean latents [B, S * frame_dims] of the agent stacks ending at replay positions
   // `pos`, through a per-frame cache that is valid while the discriminator is unchanged.
   torch::Tensor agent_latents(const torch::Tensor& pos);
@@ -48,15 +48,15 @@ class DisentanGail final : public agents::Learner {
   // A fresh batch of frame stacks uint8 [B, S, H, W, 3] from one source, ending at t >= 1.
   torch::Tensor sample_stacks(Source source, int batch);
 
-  common::SacCore& core() { return *core_; }
+  agents::sac::SacCore& core() { return *core_; }
   DisentanglingDiscriminator& discriminator() { return disc_; }
 
  private:
   LearnerConfig cfg_;
   int image_size_, proprio_dims_;
   DisentanglingDiscriminator disc_;
-  std::unique_ptr<common::SacCore> core_;
-  std::unique_ptr<common::Replay> expert_, prior_expert_, prior_agent_;
+  std::unique_ptr<agents::sac::SacCore> core_;
+  std::unique_ptr<agents::sac::Replay> expert_, prior_expert_, prior_agent_;
   // Per-frame encoder means by replay slot, with the position and discriminator version
   // they were computed for.
   torch::Tensor cache_latents_, cache_pos_, cache_version_;

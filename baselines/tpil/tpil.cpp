@@ -22,7 +22,7 @@
 
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 #include "baselines/tpil/tpil_discriminator.hpp"
 
 namespace sb::baselines {
@@ -74,12 +74,12 @@ struct TpilConfig {
 };
 
 // A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions).
-std::unique_ptr<common::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env) {
+std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env) {
   const agents::Dataset ds = agents::read_dataset(file);
   long observations = 0;
   for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
-  auto replay = std::make_unique<common::Replay>(
-      common::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = 1});
+  auto replay = std::make_unique<agents::sac::Replay>(
+      agents::sac::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = 1});
   try {
     replay->add_dataset(ds);
   } catch (const std::invalid_argument& e) {
@@ -92,7 +92,7 @@ class Tpil final : public agents::Learner {
  public:
   explicit Tpil(const agents::LearnerContext& ctx)
       : cfg_(TpilConfig::from_json(ctx.config)),
-        core_(common::SacConfig::from_json(ctx.config.at("sac")),
+        core_(agents::sac::SacConfig::from_json(ctx.config.at("sac")),
               {.action_dims = ctx.env.motor_dims, .proprio_dims = ctx.env.proprio_size, .image_size = ctx.env.image_size, .max_stack = 1}, ctx.seed),
         disc_(cfg_.disc, ctx.env.image_size),
         disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
@@ -126,8 +126,8 @@ class Tpil final : public agents::Learner {
         ++d_steps;
       }
       ++sac_updates_;
-      const common::ReplayBatch batch = core_.sample();
-      add(sum, core_.update(batch, [&](const common::ReplayBatch& b) { return transition_rewards(disc_, core_.replay(), b, cfg_.offset); }));
+      const agents::sac::ReplayBatch batch = core_.sample();
+      add(sum, core_.update(batch, [&](const agents::sac::ReplayBatch& b) { return transition_rewards(disc_, core_.replay(), b, cfg_.offset); }));
     }
     for (auto& [k, v] : sum) v /= updates;
     // Every call reports the same keys (train.csv's header comes from the first row): a call
@@ -167,14 +167,14 @@ class Tpil final : public agents::Learner {
   // `recorded_` mirrors the replay's logical end (the core does not expose it); while the ring
   // has not wrapped the two must agree.
   void check_recorded() const {
-    const common::Replay& r = core_.replay();
+    const agents::sac::Replay& r = core_.replay();
     if (r.size() < r.spec().capacity && r.size() != recorded_)
       throw std::logic_error("tpil: lost track of the replay's newest observation");
   }
 
   // Positions of the agent's newest observations with t >= 1 (reset frames are never scored).
   torch::Tensor recent_positions(int count) {
-    const common::Replay& r = core_.replay();
+    const agents::sac::Replay& r = core_.replay();
     const long window = std::min({cfg_.novice_window, r.size(), recorded_});
     torch::Tensor pos = torch::empty({count}, torch::kInt64);
     for (int b = 0; b < count; ++b) pos[b] = recorded_ - 1 - static_cast<long>(core_.rng().uniform() * window);
@@ -213,10 +213,10 @@ class Tpil final : public agents::Learner {
   }
 
   TpilConfig cfg_;
-  common::SacCore core_;
+  agents::sac::SacCore core_;
   FramePairDiscriminator disc_;
   torch::optim::Adam disc_opt_;
-  std::unique_ptr<common::Replay> expert_, failure_;  // expert success, expert-view random policy
+  std::unique_ptr<agents::sac::Replay> expert_, failure_;  // expert success, expert-view random policy
   long recorded_ = 0;           // observations the core's replay has received
   bool recording_start_ = false;
   long sac_updates_ = 0;        // schedules disc_every
@@ -234,7 +234,7 @@ agents::MethodInfo tpil_method() {
   m.needs_prior_data = true;
   m.defaults = [] {
     json agent = TpilConfig{}.to_json();
-    agent["sac"] = common::SacConfig{}.to_json();
+    agent["sac"] = agents::sac::SacConfig{}.to_json();
     // DrQ-v2's schedule: one update every 2 agent steps (4 env steps at action repeat 2).
     return json{{"run", {{"train_every", 4}, {"updates_per_train", 1}}}, {"agent", agent}};
   };

@@ -115,11 +115,11 @@ DiscriminatorLoss discriminator_loss(FramePairDiscriminator& disc, const PairBat
   return loss;
 }
 
-std::pair<torch::Tensor, torch::Tensor> frame_pairs(const common::Replay& replay, const torch::Tensor& pos, int offset) {
+std::pair<torch::Tensor, torch::Tensor> frame_pairs(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset) {
   return {replay.frames(pos, 1).select(1, 0), replay.frames(replay.advance(pos, offset), 1).select(1, 0)};
 }
 
-torch::Tensor transition_rewards(FramePairDiscriminator& disc, const common::Replay& replay, const common::ReplayBatch& batch, int offset) {
+torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset) {
   // All n columns in one pass: positions o_t+1 ... o_t+n (clipped duplicates past batch.steps
   // are scored too; the core masks them).
   const torch::Tensor next = batch.pos.narrow(1, 1, batch.n).t().contiguous().view({-1});  // column-major: [n * B]

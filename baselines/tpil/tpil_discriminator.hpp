@@ -15,7 +15,7 @@
 
 #include <vector>
 
-#include "baselines/common/replay.hpp"
+#include "agents/sac/replay.hpp"
 
 namespace sb::baselines::tpil {
 
@@ -75,12 +75,12 @@ DiscriminatorLoss discriminator_loss(FramePairDiscriminator& disc, const PairBat
 
 // Frame pairs (o_t, o_t+offset) at replay positions, the second index clipped at the episode's
 // last observation: uint8 [B, H, W, 3] each.
-std::pair<torch::Tensor, torch::Tensor> frame_pairs(const common::Replay& replay, const torch::Tensor& pos, int offset);
+std::pair<torch::Tensor, torch::Tensor> frame_pairs(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset);
 
 // TPIL's rewards for a sampled n-step batch, [B, n]: column i is the reward of the transition
 // o_t+i -> o_t+i+1, P(expert | o_t+i+1, o_t+i+1+offset), from the discriminator as it is now.
 // The reward belongs to the frame the action led to, as in the reference's rollouts (which
 // record the image rendered after each step).
-torch::Tensor transition_rewards(FramePairDiscriminator& disc, const common::Replay& replay, const common::ReplayBatch& batch, int offset);
+torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset);
 
 }  // namespace sb::baselines::tpil

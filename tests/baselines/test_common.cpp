@@ -1,16 +1,20 @@
-// The shared off-policy core of the adversarial-imitation baselines (baselines/common).
+// The SAC core (agents/sac: replay, pixel nets, SAC) that the expert learner and the
+// adversarial-imitation baselines share, and the baselines' gradient penalty (baselines/common).
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <set>
 
 #include "agents/nn.hpp"
-#include "baselines/common/nets.hpp"
-#include "baselines/common/replay.hpp"
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/pixel_nets.hpp"
+#include "agents/sac/replay.hpp"
+#include "agents/sac/sac_core.hpp"
+#include "baselines/common/gradient_penalty.hpp"
 
 namespace sb::baselines::common {
 namespace {
+
+using namespace sb::agents::sac;
 
 namespace fs = std::filesystem;
 namespace F = torch::nn::functional;

@@ -3,16 +3,16 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "baselines/common/sac_core.hpp"
+#include "agents/sac/sac_core.hpp"
 #include "baselines/dadac/discriminator.hpp"
-#include "benchmarks/config.hpp"
+#include "benchmarks/harness/config.hpp"
 #include "tests/learner_checks.hpp"
 
 namespace sb::baselines::dadac {
 namespace {
 
-common::SacConfig tiny_pixels() {
-  common::SacConfig c;
+agents::sac::SacConfig tiny_pixels() {
+  agents::sac::SacConfig c;
   c.conv_channels = 4;
   c.conv_layers = 2;
   c.feature_dims = 8;
@@ -34,7 +34,7 @@ sim::Observation noise_obs(sim::Rng& rng) {
 }
 
 // Two episodes of random frames through the core's own acting path.
-void collect(common::SacCore& core, sim::Rng& rng) {
+void collect(agents::sac::SacCore& core, sim::Rng& rng) {
   for (int e = 0; e < 2; ++e) {
     sim::Observation o = noise_obs(rng);
     core.begin_episode(o, false);
@@ -51,11 +51,11 @@ void collect(common::SacCore& core, sim::Rng& rng) {
 
 TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
   torch::manual_seed(7);
-  common::SacCore core(tiny_pixels(), {.action_dims = 9, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
+  agents::sac::SacCore core(tiny_pixels(), {.action_dims = 9, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
   sim::Rng rng(1);
   collect(core, rng);
   Discriminator disc(core.encoded_dims(), 8, std::vector<int>{16, 16});
-  const common::ReplayBatch batch = core.sample();
+  const agents::sac::ReplayBatch batch = core.sample();
 
   const torch::Tensor r1 = dac_rewards(core, disc, batch);
   ASSERT_EQ(r1.sizes(), (std::vector<long>{batch.size(), batch.n}));
@@ -81,12 +81,12 @@ TEST(DadacReward, IsTheCurrentDiscriminatorsLogitOnTheReachedObservations) {
 
   // The core's update asks for rewards on the batch it trains on, every time.
   int calls = 0;
-  core.update(batch, [&](const common::ReplayBatch& b) {
+  core.update(batch, [&](const agents::sac::ReplayBatch& b) {
     ++calls;
     EXPECT_TRUE(torch::equal(b.pos, batch.pos));
     return dac_rewards(core, disc, b);
   });
-  core.update([&](const common::ReplayBatch& b) {
+  core.update([&](const agents::sac::ReplayBatch& b) {
     ++calls;
     return dac_rewards(core, disc, b);
   });

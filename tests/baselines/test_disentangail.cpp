@@ -10,15 +10,14 @@
 
 #include "baselines/disentangail/discriminator.hpp"
 #include "baselines/disentangail/learner.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 #include "tests/learner_checks.hpp"
 
 using namespace sb;
 using namespace sb::baselines::disentangail;
-namespace common = sb::baselines::common;
 namespace fs = std::filesystem;
 
 namespace {
@@ -223,10 +222,10 @@ TEST_F(DisentangailLearnerTest, RewardIsRecomputedFromTheCurrentDiscriminator) {
   auto& dg = dynamic_cast<DisentanGail&>(*owned);
   sim::Env env(bench::make_env_config(cfg, bench::find_method("disentangail").needs));
   for (int e = 0; e < 2; ++e) bench::collect_episode(dg, env, e);
-  const common::Replay& replay = dg.core().replay();
+  const agents::sac::Replay& replay = dg.core().replay();
 
   // The cache's stacking rule is the replay's.
-  const common::ReplayBatch b = dg.core().sample();
+  const agents::sac::ReplayBatch b = dg.core().sample();
   const torch::Tensor next = b.pos.narrow(1, 1, b.n).contiguous().flatten();
   const int S = dg.discriminator().config().stack;
   const torch::Tensor direct_frames = replay.frames(next, S);

@@ -6,13 +6,13 @@
 
 #include <filesystem>
 
-#include "baselines/common/replay.hpp"
+#include "agents/sac/replay.hpp"
 #include "baselines/tpil/tpil_discriminator.hpp"
-#include "benchmarks/config.hpp"
-#include "benchmarks/csv.hpp"
-#include "benchmarks/datasets.hpp"
-#include "benchmarks/methods.hpp"
-#include "benchmarks/run_loop.hpp"
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/datasets.hpp"
+#include "benchmarks/harness/methods.hpp"
+#include "benchmarks/harness/run_loop.hpp"
 #include "tests/learner_checks.hpp"
 
 namespace {
@@ -157,13 +157,13 @@ TEST_F(TpilDiscriminatorTest, TransitionRewardsScoreTheFrameEachActionLedTo) {
   // Two episodes whose frame k is filled with the value 10 * k (+ 100 in the second), so any
   // position can be read back from its pixels.
   const int size = 16;
-  baselines::common::Replay replay({.capacity = 100, .image_size = size, .proprio_dims = 0, .action_dims = 6, .max_stack = 1});
+  agents::sac::Replay replay({.capacity = 100, .image_size = size, .proprio_dims = 0, .action_dims = 6, .max_stack = 1});
   for (int e = 0; e < 2; ++e) {
     replay.start_episode(frame_obs(100 * e, size));
     for (int k = 1; k <= 6; ++k) replay.append(sim::Action{}, 0.0, frame_obs(100 * e + 10 * k, size), false);
   }
   sim::Rng rng(3);
-  const baselines::common::ReplayBatch batch = replay.sample(32, 3, rng);
+  const agents::sac::ReplayBatch batch = replay.sample(32, 3, rng);
   FramePairDiscriminator d(cfg, size);
   const torch::Tensor r = transition_rewards(d, replay, batch, 3);
   ASSERT_EQ(r.sizes(), (std::vector<long>{32, 3}));

@@ -1,0 +1,180 @@
+// What the SENSOR family's agent measures rather than trains: an iteration's analytic FLOPs,
+// the camera-gradient probe logged to train.csv, and the test hooks on synthetic episodes.
+#include "agents/nn.hpp"
+#include "agents/sensor/objectives.hpp"
+#include "agents/sensor/sensor_agent.hpp"
+#include "agents/sensor/sensor_agent_impl.hpp"
+
+namespace sb::agents {
+
+namespace sensor {
+
+// One iteration's analytic FLOPs, phase by phase as `iteration` times them (the camera
+// probe is a diagnostic, not counted). A trained pass counts 3x its forward (backward: input
+// and weight gradients), a pass the gradient only flows through (the model, D and the critic
+// under the actor's loss) 2x, the gradient penalty 7x (forward, the parameter gradient with
+// its graph, and that graph's backward).
+Scalars SensorAgent::update_flops() const {
+  const double BT = static_cast<double>(cfg_.batch_size) * cfg_.seq_len, H = cfg_.horizon, N = BT, HN = H * N;
+  const double expert_pairs = cfg_.batch_size * (cfg_.seq_len - 1.0);
+  double d_head = 0;  // one head, per row: its weight matrices (biases are [1, out])
+  if (!disc_.is_empty())
+    for (const auto& t : disc_->head_parameters(0))
+      if (t.size(0) > 1) d_head += 2.0 * t.numel();
+  const double n1 = cfg_.ensemble[0], n2 = cfg_.ensemble[1];
+  const double negatives = cfg_.disc_negatives == "imagined" ? HN : cfg_.disc_negatives == "replay" ? expert_pairs : HN + expert_pairs;
+  const double policy = wm::dense_flops_per_row(*policy_), critic = wm::dense_flops_per_row(*critic_);
+  Scalars f;
+  f["world_model_flops"] = 3 * (model_->encoder_flops(BT) + model_->obs_step_flops(BT) + model_->decoder_flops(BT));
+  f["discriminator_flops"] = disc_.is_empty() ? 0.0 : model_->encoder_flops(BT) + model_->obs_step_flops(BT)                  // expert posteriors
+                             + 3 * n2 * d_head * (negatives + expert_pairs)                            // BCE
+                             + 7 * n2 * d_head * (cfg_.gp_mix == "all" ? negatives : std::min(negatives, expert_pairs))  // penalty
+                             + (cfg_.disc_negatives == "imagined" ? n2 * d_head * expert_pairs : 0.0);  // logged d_replay
+  const double boot_rows = cfg_.bootstrap ? (H + 1 - first_bootstrap_row(static_cast<long>(H))) * N : 0.0;
+  f["actor_critic_flops"] = 3 * HN * policy + 2 * (model_->img_step_flops(HN) + n1 * d_head * HN + critic * boot_rows)  // actor
+                            + 3 * critic * HN;                                                                     // critic
+  if (!reward_head_.is_empty()) {  // trained with the world model; the actor's gradient flows through it
+    const double reward = wm::dense_flops_per_row(*reward_head_);
+    f["world_model_flops"] += 3 * reward * BT;
+    f["actor_critic_flops"] += 2 * reward * HN;
+  }
+  if (!prior_ensemble_.is_empty()) {  // its training beside the world model's, its spread under the actor's loss
+    double head = 0;
+    for (const auto& t : prior_ensemble_->head_parameters(0))
+      if (t.size(0) > 1) head += 2.0 * t.numel();
+    f["world_model_flops"] += 3 * cfg_.prior_heads * head * expert_pairs;
+    f["actor_critic_flops"] += 2 * cfg_.prior_heads * head * HN;
+  }
+  return f;
+}
+
+// What the camera policy climbs: the mean gradient of the actor's objective (the imagined
+// K-step return) with respect to the first imagined camera action, split into the part from
+// the log-rewards and the part from the critic's bootstrap (returns are linear in both).
+// Positive = the objective rises when that camera coordinate's action grows. Once per
+// train() call, on a fresh batch, no parameter changes.
+Scalars SensorAgent::camera_gradient_probe(const TrainProgress& progress) {
+  const Batch batch = sample({&agent_, &expert_});
+  const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
+  const Imagined im = imagine(wl.observed.flat_post);
+  const ActorCriticLoss l = actor_critic_loss(im, sensor::eps_schedule(cfg_.eps0, progress.env_steps, progress.total_env_steps));
+  const auto returns = [&](const torch::Tensor& r, const torch::Tensor& v, bool boot) {
+    return cfg_.return_kind == "lambda" ? sensor::lambda_returns(r, v, cfg_.gamma, cfg_.lambda)
+                                        : sensor::k_step_returns(r, v, cfg_.gamma, cfg_.return_k, boot);
+  };
+  const torch::Tensor from_reward = returns(l.return_reward, torch::zeros_like(l.values), false).mean();
+  const torch::Tensor from_value =
+      cfg_.bootstrap ? returns(torch::zeros_like(l.return_reward), l.values, true).mean() : torch::zeros({}, torch::requires_grad());
+  Scalars out;
+  const char* names[] = {"d", "a", "e"};
+  for (const auto& [part, objective] : {std::pair<std::string, torch::Tensor>{"reward", from_reward}, {"value", from_value}}) {
+    const auto g = torch::autograd::grad({objective}, {im.first_action}, {}, /*retain_graph=*/true, false, /*allow_unused=*/true)[0];
+    for (int i = 0; i < 3; ++i)
+      out["cam_grad_" + part + "_" + names[i]] = g.defined() ? g.narrow(-1, 6 + i, 1).mean().item<double>() * g.size(0) : 0.0;
+  }
+  return out;
+}
+
+// For the gradient-ownership test: every loss of one iteration from the same parameters,
+// and for each, which parameter groups receive a non-zero gradient from it.
+std::map<std::string, std::map<std::string, bool>> SensorAgent::gradient_reach() {
+  const Batch batch = sample({&agent_, &expert_});
+  const wm::WorldModelImpl::Loss wl = model_->loss(batch.images, batch.actions);
+  const Imagined im = imagine(wl.observed.flat_post);
+  std::vector<long> all(cfg_.ensemble[0]);
+  for (int i = 0; i < cfg_.ensemble[0]; ++i) all[i] = i;
+  const ActorCriticLoss al = actor_critic_loss(im, 0.1);
+  std::map<std::string, std::vector<torch::Tensor>> groups = {
+      {"encoder", model_->encoder->parameters()}, {"decoder", model_->decoder->parameters()},
+      {"rssm", [&] { std::vector<torch::Tensor> p; for (auto& r : model_->rssms) for (auto& t : r->parameters()) p.push_back(t); return p; }()},
+      {"policy", policy_->parameters()}, {"critic", critic_->parameters()}};
+  std::vector<std::pair<std::string, torch::Tensor>> losses = {{"world_model", wl.total}, {"actor", al.actor}, {"critic", al.critic}};
+  if (env_reward()) {
+    groups["reward_head"] = reward_head_->parameters();
+    losses[0].second = wl.total + reward_head_loss(batch, wl);
+  } else {
+    groups["discriminator"] = disc_params(all);
+    losses.push_back({"discriminator", discriminator_loss(policy_pairs(im).detach(), expert_pairs(), all).total});
+  }
+  auto params_of = [](std::initializer_list<torch::nn::Module*> mods) {
+    std::vector<torch::Tensor> p;
+    for (auto* m : mods)
+      for (auto& t : m->parameters()) p.push_back(t);
+    return p;
+  };
+  std::map<std::string, std::vector<torch::Tensor>> all_groups = groups;
+  if (cfg_.separate_actors) {
+    all_groups["motor_policy"] = params_of({policy_->g_z.ptr().get(), policy_->pi_z.ptr().get()});
+    if (cfg_.active_sensing) all_groups["sensor_policy"] = params_of({policy_->g_c.ptr().get(), policy_->pi_c.ptr().get()});
+  }
+  std::map<std::string, std::map<std::string, bool>> reach;
+  // Whether the second imagined action depends on the first through the actor's input (it
+  // always does through the dynamics' state, which the actor sees stop-gradiented by default).
+  if (im.act.size(0) > 1) {
+    const auto g = torch::autograd::grad({im.act[1].sum()}, {im.first_action}, {}, true, false, true)[0];
+    reach["actor_input"]["first_action"] = g.defined() && g.abs().sum().item<double>() > 0;
+  }
+  for (const auto& [name, loss] : losses)
+    for (const auto& [g, params] : all_groups) {
+      const auto grads = torch::autograd::grad({loss}, params, {}, /*retain_graph=*/true, false, /*allow_unused=*/true);
+      bool any = false;
+      for (const auto& gr : grads) any = any || (gr.defined() && gr.abs().sum().item<double>() > 0);
+      reach[name][g] = any;
+    }
+  return reach;
+}
+
+// For the target-critic test: after `iterations` updates, max |critic - target critic| over
+// the weights (-1 without a target critic).
+std::vector<Scalars> SensorAgent::iterations_on_synthetic(int iterations) {
+  std::vector<Scalars> out;
+  for (int i = 0; i < iterations; ++i) out.push_back(iteration({.env_steps = cfg_.prefill, .total_env_steps = total_env_steps_}));
+  return out;
+}
+
+double SensorAgent::target_critic_gap_after(int iterations) {
+  for (int i = 0; i < iterations; ++i) iteration({.env_steps = cfg_.prefill, .total_env_steps = total_env_steps_});
+  if (target_critic_.is_empty()) return -1;
+  double gap = 0;
+  const auto a = critic_->parameters(), b = target_critic_->parameters();
+  for (std::size_t i = 0; i < a.size(); ++i) gap = std::max(gap, (a[i] - b[i]).abs().max().item<double>());
+  return gap;
+}
+
+void SensorAgent::add_synthetic_episodes(int episodes, int length) {
+  for (int e = 0; e < episodes; ++e)
+    for (auto* pool : {&agent_, &expert_}) {
+      const torch::Tensor images = torch::randint(0, 256, {length, env_.image_size, env_.image_size, 3}, torch::kUInt8);
+      const torch::Tensor actions = torch::rand({length, 9}) * 2 - 1;
+      pool->push_back({images, actions, actions.select(1, 0).clone()});  // reward: the first action that led here, which the model can learn
+    }
+  env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
+}
+
+}  // namespace sensor
+
+namespace {
+
+int agent_seq_len(const LearnerContext& ctx) { return ctx.config.at("seq_len").get<int>() + 2; }
+
+}  // namespace
+
+std::map<std::string, std::map<std::string, bool>> sensor_gradient_reach(const LearnerContext& ctx) {
+  sensor::SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.gradient_reach();
+}
+
+std::vector<Scalars> sensor_iterations(const LearnerContext& ctx, int iterations) {
+  sensor::SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.iterations_on_synthetic(iterations);
+}
+
+double sensor_target_critic_gap(const LearnerContext& ctx, int iterations) {
+  sensor::SensorAgent agent(ctx);
+  agent.add_synthetic_episodes(2, agent_seq_len(ctx));
+  return agent.target_critic_gap_after(iterations);
+}
+
+}  // namespace sb::agents
