@@ -1,8 +1,10 @@
 // TPIL (Stadie, Abbeel, Sutskever 2017, "Third-Person Imitation Learning"; algorithms.md 7).
 //
-// A discriminator over frame pairs (o_t, o_t+3) learns expert-vs-novice with a domain head
+// A discriminator over frame pairs 3 frames apart learns expert-vs-novice with a domain head
 // behind a gradient-reversal layer, so that its features cannot tell the expert's view from
-// the agent's; the policy is rewarded with P(expert | o_t, o_t+3). Three data sources, as in
+// the agent's; the reference rewards the policy with P(expert | o_t, o_t+3), this port by
+// default with the logit of it on the pair ending at the frame each action led to, and a
+// gradient penalty on D (TpilConfig says why). Three data sources, as in
 // the reference (its cyberpunk_trainer):
 //   expert success: the expert demos (expert view)             class expert, domain expert
 //   novice:         the agent's own recent episodes (its view)  class novice, domain agent
@@ -12,7 +14,7 @@
 //
 // Learner choice (stated here and in the README): the reference trains with TRPO on state; the
 // benchmark's agent sees only 64x64 images from its own fixed camera, so the policy learner
-// here is the shared off-policy SAC from pixels (baselines/common/sac_core: frame stack, DrQ
+// here is the shared off-policy SAC from pixels (agents/sac/sac_core: frame stack, DrQ
 // random shift, twin critics, n-step TD). Off-policy means the reward may not be stored: it is
 // recomputed from the current discriminator every time a batch is sampled, and the "on-policy
 // novice" set is the newest `novice_window` observations of the agent's replay.
@@ -40,6 +42,13 @@ struct TpilConfig {
   int disc_every = 1;          // SAC updates per discriminator step
   int offset = 3;              // the pair's second frame: o_t+offset
   long novice_window = 5000;   // the agent's newest observations that count as "on-policy"
+  // Departures from the reference, each fixing what an off-policy SAC learner needs (the
+  // reference's TRPO standardises advantages and rolls out on-policy): the reference is
+  // reward = prob, reward_frames = future, discriminator.gp_lambda = 0 (pair_reward and
+  // transition_rewards in tpil_discriminator.hpp say what each means).
+  std::string reward = "logit";
+  std::string reward_frames = "past";
+  double gp_lambda = 10.0;     // WGAN-GP on the class logit between expert and agent pairs (DAC's lambda)
 
   static TpilConfig from_json(const json& j) {
     TpilConfig c;
@@ -54,6 +63,13 @@ struct TpilConfig {
     c.disc_every = j.at("disc_every");
     c.offset = j.at("offset");
     c.novice_window = j.at("novice_window");
+    c.reward = j.value("reward", c.reward);
+    c.reward_frames = j.value("reward_frames", c.reward_frames);
+    c.gp_lambda = d.value("gp_lambda", c.gp_lambda);
+    if (c.reward != "prob" && c.reward != "logit" && c.reward != "neg_log_novice")
+      throw std::invalid_argument("config key 'agent.reward' must be prob, logit or neg_log_novice");
+    if (c.reward_frames != "future" && c.reward_frames != "past") throw std::invalid_argument("config key 'agent.reward_frames' must be future or past");
+    if (!(c.gp_lambda >= 0)) throw std::invalid_argument("config key 'agent.discriminator.gp_lambda' must be >= 0");
     if (c.disc_batch_size < 3) throw std::invalid_argument("tpil: discriminator.batch_size must be at least 3 (one pair per source)");
     if (c.disc_every < 1 || c.offset < 1 || c.novice_window < 1) throw std::invalid_argument("tpil: disc_every, offset and novice_window must be positive");
     return c;
@@ -66,20 +82,23 @@ struct TpilConfig {
               {"reversal", disc.reversal},
               {"domain_weight", disc.domain_weight},
               {"lr", disc_lr},
-              {"batch_size", disc_batch_size}}},
+              {"batch_size", disc_batch_size},
+              {"gp_lambda", gp_lambda}}},
             {"disc_every", disc_every},
             {"offset", offset},
-            {"novice_window", novice_window}};
+            {"novice_window", novice_window},
+            {"reward", reward},
+            {"reward_frames", reward_frames}};
   }
 };
 
 // A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions).
-std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env) {
+std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env, int max_stack) {
   const agents::Dataset ds = agents::read_dataset(file);
   long observations = 0;
   for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
   auto replay = std::make_unique<agents::sac::Replay>(
-      agents::sac::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = 1});
+      agents::sac::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = max_stack});
   try {
     replay->add_dataset(ds);
   } catch (const std::invalid_argument& e) {
@@ -93,12 +112,13 @@ class Tpil final : public agents::Learner {
   explicit Tpil(const agents::LearnerContext& ctx)
       : cfg_(TpilConfig::from_json(ctx.config)),
         core_(agents::sac::SacConfig::from_json(ctx.config.at("sac")),
-              {.action_dims = ctx.env.motor_dims, .proprio_dims = ctx.env.proprio_size, .image_size = ctx.env.image_size, .max_stack = 1}, ctx.seed),
+              {.action_dims = ctx.env.motor_dims, .proprio_dims = ctx.env.proprio_size, .image_size = ctx.env.image_size, .max_stack = cfg_.offset + 1},
+              ctx.seed),
         disc_(cfg_.disc, ctx.env.image_size),
         disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
     // Evaluation alone needs no data; train() refuses to run without it.
-    if (!ctx.data.expert_demos.empty()) expert_ = load_frames(ctx.data.expert_demos, ctx.env);
-    if (!ctx.data.prior_expert_view.empty()) failure_ = load_frames(ctx.data.prior_expert_view, ctx.env);
+    if (!ctx.data.expert_demos.empty()) expert_ = load_frames(ctx.data.expert_demos, ctx.env, cfg_.offset + 1);
+    if (!ctx.data.prior_expert_view.empty()) failure_ = load_frames(ctx.data.prior_expert_view, ctx.env, cfg_.offset + 1);
   }
 
   void begin_episode(const sim::Observation& first, bool eval) override {
@@ -127,7 +147,7 @@ class Tpil final : public agents::Learner {
       }
       ++sac_updates_;
       const agents::sac::ReplayBatch batch = core_.sample();
-      add(sum, core_.update(batch, [&](const agents::sac::ReplayBatch& b) { return transition_rewards(disc_, core_.replay(), b, cfg_.offset); }));
+      add(sum, core_.update(batch, [&](const agents::sac::ReplayBatch& b) { return transition_rewards(disc_, core_.replay(), b, cfg_.offset, cfg_.reward, cfg_.reward_frames); }));
     }
     for (auto& [k, v] : sum) v /= updates;
     // Every call reports the same keys (train.csv's header comes from the first row): a call
@@ -185,9 +205,9 @@ class Tpil final : public agents::Learner {
   agents::Scalars train_discriminator() {
     const int n = cfg_.disc_batch_size;
     const int n_expert = (n + 2) / 3, n_novice = (n + 1) / 3, n_failure = n / 3;
-    const auto [e_t, e_k] = frame_pairs(*expert_, expert_->sample_positions(n_expert, core_.rng(), 1), cfg_.offset);
-    const auto [p_t, p_k] = frame_pairs(core_.replay(), recent_positions(n_novice), cfg_.offset);
-    const auto [f_t, f_k] = frame_pairs(*failure_, failure_->sample_positions(n_failure, core_.rng(), 1), cfg_.offset);
+    const auto [e_t, e_k] = pairs_at(*expert_, expert_->sample_positions(n_expert, core_.rng(), 1), cfg_.offset, cfg_.reward_frames);
+    const auto [p_t, p_k] = pairs_at(core_.replay(), recent_positions(n_novice), cfg_.offset, cfg_.reward_frames);
+    const auto [f_t, f_k] = pairs_at(*failure_, failure_->sample_positions(n_failure, core_.rng(), 1), cfg_.offset, cfg_.reward_frames);
     auto labels = [](std::initializer_list<std::pair<int, long>> parts) {
       std::vector<torch::Tensor> out;
       for (auto [count, label] : parts) out.push_back(torch::full({count}, label, torch::kInt64));
@@ -197,12 +217,18 @@ class Tpil final : public agents::Learner {
                           labels({{n_expert, kExpert}, {n_novice, kNovice}, {n_failure, kNovice}}),
                           labels({{n_expert, kExpert}, {n_novice, kAgentDomain}, {n_failure, kExpert}})};
     const DiscriminatorLoss loss = discriminator_loss(disc_, batch);
+    torch::Tensor gp = torch::zeros({});
+    if (cfg_.gp_lambda > 0) {  // between expert and agent pairs, as many of each
+      const long m = std::min(n_expert, n_novice);
+      gp = class_gradient_penalty(disc_, e_t.narrow(0, 0, m), e_k.narrow(0, 0, m), p_t.narrow(0, 0, m), p_k.narrow(0, 0, m), cfg_.gp_lambda);
+    }
     disc_opt_.zero_grad();
-    loss.total.backward();
+    (loss.total + gp).backward();
     disc_opt_.step();
     // What D says about each source (from the batch it just trained on, before the step).
     const torch::Tensor p = torch::softmax(loss.class_logits, 1).select(1, kExpert);
     return {{"d_loss", loss.total.item<double>()},
+            {"d_gp", gp.item<double>()},
             {"d_class_ce", loss.class_ce.item<double>()},
             {"d_domain_ce", loss.domain_ce.item<double>()},
             {"d_class_acc", loss.class_accuracy},
@@ -228,12 +254,13 @@ class Tpil final : public agents::Learner {
 agents::MethodInfo tpil_method() {
   agents::MethodInfo m;
   m.name = "tpil";
-  m.summary = "TPIL: frame-pair domain-confusion discriminator (gradient reversal), reward P(expert); SAC from pixels, fixed camera";
+  m.summary = "TPIL: frame-pair domain-confusion discriminator (gradient reversal, GP), logit reward on past pairs; SAC from pixels, fixed camera";
   m.needs = {.images = true, .active_camera = false};
   m.needs_expert_demos = true;
   m.needs_prior_data = true;
   m.defaults = [] {
-    json agent = TpilConfig{}.to_json();
+    const TpilConfig defaults;  // a named object: GCC 12 warns (falsely) on a temporary's members here
+    json agent = defaults.to_json();
     agent["sac"] = agents::sac::SacConfig{}.to_json();
     // DrQ-v2's schedule: one update every 2 agent steps (4 env steps at action repeat 2).
     return json{{"run", {{"train_every", 4}, {"updates_per_train", 1}}}, {"agent", agent}};

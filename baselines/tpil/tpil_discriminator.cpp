@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "baselines/common/gradient_penalty.hpp"
+
 namespace sb::baselines::tpil {
 
 namespace {
@@ -78,10 +80,20 @@ FramePairDiscriminatorImpl::FramePairDiscriminatorImpl(const DiscriminatorConfig
   normal_init(*domain_head);
 }
 
-torch::Tensor FramePairDiscriminatorImpl::encode(const torch::Tensor& frames) {
-  const torch::Tensor x = frames.permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0).sub(0.5);
+torch::Tensor FramePairDiscriminatorImpl::to_float(const torch::Tensor& frames) { return frames.permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0).sub(0.5); }
+
+torch::Tensor FramePairDiscriminatorImpl::encode_float(const torch::Tensor& x) {
   const torch::Tensor h = conv_block(conv2, conv_block(conv1, x));
   return torch::relu(feature->forward(h.flatten(1)));
+}
+
+torch::Tensor FramePairDiscriminatorImpl::encode(const torch::Tensor& frames) { return encode_float(to_float(frames)); }
+
+torch::Tensor FramePairDiscriminatorImpl::class_logit_float(const torch::Tensor& x_t, const torch::Tensor& x_tk) {
+  const long b = x_t.size(0);
+  const torch::Tensor f = encode_float(torch::cat({x_t, x_tk}, 0));
+  const torch::Tensor logits = class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1));
+  return (logits.select(1, kExpert) - logits.select(1, kNovice)).unsqueeze(1);
 }
 
 DiscriminatorOutput FramePairDiscriminatorImpl::forward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk, double reversal) {
@@ -98,6 +110,27 @@ torch::Tensor FramePairDiscriminatorImpl::expert_probability(const torch::Tensor
   const torch::Tensor f = encode(torch::cat({frames_t, frames_tk}, 0));
   const torch::Tensor logits = class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1));
   return torch::softmax(logits, 1).select(1, kExpert);
+}
+
+torch::Tensor FramePairDiscriminatorImpl::pair_reward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk, const std::string& kind) {
+  if (kind == "prob") return expert_probability(frames_t, frames_tk);
+  torch::NoGradGuard no_grad;
+  const long b = frames_t.size(0);
+  const torch::Tensor f = encode(torch::cat({frames_t, frames_tk}, 0));
+  const torch::Tensor log_p = torch::log_softmax(class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1)), 1);
+  if (kind == "logit") return log_p.select(1, kExpert) - log_p.select(1, kNovice);
+  if (kind == "neg_log_novice") return -log_p.select(1, kNovice);
+  throw std::invalid_argument("tpil: unknown reward kind '" + kind + "'");
+}
+
+torch::Tensor class_gradient_penalty(FramePairDiscriminator& disc, const torch::Tensor& expert_t, const torch::Tensor& expert_tk,
+                                     const torch::Tensor& novice_t, const torch::Tensor& novice_tk, double lambda) {
+  using Impl = FramePairDiscriminatorImpl;
+  const long c = expert_t.size(-1);  // both frames of a pair side by side along channels, so one interpolate mixes the pair
+  const torch::Tensor expert = torch::cat({Impl::to_float(expert_t), Impl::to_float(expert_tk)}, 1);
+  const torch::Tensor novice = torch::cat({Impl::to_float(novice_t), Impl::to_float(novice_tk)}, 1);
+  return common::gradient_penalty([&](const torch::Tensor& x) { return disc->class_logit_float(x.narrow(1, 0, c), x.narrow(1, c, c)); }, expert,
+                                  novice, lambda);
 }
 
 DiscriminatorLoss discriminator_loss(FramePairDiscriminator& disc, const PairBatch& batch) {
@@ -119,12 +152,24 @@ std::pair<torch::Tensor, torch::Tensor> frame_pairs(const agents::sac::Replay& r
   return {replay.frames(pos, 1).select(1, 0), replay.frames(replay.advance(pos, offset), 1).select(1, 0)};
 }
 
-torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset) {
+std::pair<torch::Tensor, torch::Tensor> past_frame_pairs(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset) {
+  const torch::Tensor stack = replay.frames(pos, offset + 1);  // oldest first: o_t-offset ... o_t
+  return {stack.select(1, 0), stack.select(1, offset)};
+}
+
+std::pair<torch::Tensor, torch::Tensor> pairs_at(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset, const std::string& frames) {
+  if (frames == "future") return frame_pairs(replay, pos, offset);
+  if (frames == "past") return past_frame_pairs(replay, pos, offset);
+  throw std::invalid_argument("tpil: unknown pair frames '" + frames + "'");
+}
+
+torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset,
+                                 const std::string& kind, const std::string& frames) {
   // All n columns in one pass: positions o_t+1 ... o_t+n (clipped duplicates past batch.steps
   // are scored too; the core masks them).
   const torch::Tensor next = batch.pos.narrow(1, 1, batch.n).t().contiguous().view({-1});  // column-major: [n * B]
-  const auto [o, o_k] = frame_pairs(replay, next, offset);
-  return disc->expert_probability(o, o_k).view({batch.n, batch.size()}).t().contiguous();
+  const auto [o, o_k] = pairs_at(replay, next, offset, frames);
+  return disc->pair_reward(o, o_k, kind).view({batch.n, batch.size()}).t().contiguous();
 }
 
 }  // namespace sb::baselines::tpil

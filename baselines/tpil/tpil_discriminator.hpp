@@ -13,6 +13,8 @@
 
 #include <torch/torch.h>
 
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "agents/sac/replay.hpp"
@@ -45,12 +47,23 @@ struct FramePairDiscriminatorImpl : torch::nn::Module {
 
   // uint8 frames [B, H, W, 3] -> per-frame features [B, features].
   torch::Tensor encode(const torch::Tensor& frames);
+  // The same from float frames [B, 3, H, W] in [-0.5, 0.5] (what encode converts to), with a graph.
+  torch::Tensor encode_float(const torch::Tensor& x);
+  // uint8 frames -> the float input encode_float takes.
+  static torch::Tensor to_float(const torch::Tensor& frames);
+  // log P(expert) - log P(novice) of float pairs, [B, 1], with a graph (the gradient penalty's f).
+  torch::Tensor class_logit_float(const torch::Tensor& x_t, const torch::Tensor& x_tk);
   // Both heads on a batch of pairs (o_t, o_t+k), the domain head behind a reversal of scale
   // `reversal` (training uses cfg.reversal; tests compare scales).
   DiscriminatorOutput forward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk, double reversal);
   DiscriminatorOutput forward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk) { return forward(frames_t, frames_tk, cfg.reversal); }
   // TPIL's reward: softmax P(class = expert | o_t, o_t+k), [B], without a graph.
   torch::Tensor expert_probability(const torch::Tensor& frames_t, const torch::Tensor& frames_tk);
+  // The reward `kind` makes of a pair, [B], without a graph: "prob" = P(expert) (the
+  // reference's, for TRPO with standardised advantages), "logit" = log P(expert) - log
+  // P(novice) (DAC's form: unbounded, so a confident D still ranks the agent's pairs),
+  // "neg_log_novice" = -log P(novice) = -log(1 - P(expert)) (GAIL's).
+  torch::Tensor pair_reward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk, const std::string& kind);
 
   DiscriminatorConfig cfg;
   torch::nn::Conv2d conv1{nullptr}, conv2{nullptr};
@@ -73,14 +86,26 @@ struct DiscriminatorLoss {
 
 DiscriminatorLoss discriminator_loss(FramePairDiscriminator& disc, const PairBatch& batch);
 
+// WGAN-GP (lambda (||grad||_2 - 1)^2 at interpolates, as DAC) of the class logit with respect to
+// both frames of a pair, between expert pairs and novice pairs (equal counts, uint8 frames).
+torch::Tensor class_gradient_penalty(FramePairDiscriminator& disc, const torch::Tensor& expert_t, const torch::Tensor& expert_tk,
+                                     const torch::Tensor& novice_t, const torch::Tensor& novice_tk, double lambda);
+
 // Frame pairs (o_t, o_t+offset) at replay positions, the second index clipped at the episode's
 // last observation: uint8 [B, H, W, 3] each.
 std::pair<torch::Tensor, torch::Tensor> frame_pairs(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset);
+// Frame pairs (o_t-offset, o_t) at replay positions, the first repeating the episode's first
+// frame before t = 0 (the replay's max_stack must be >= offset + 1).
+std::pair<torch::Tensor, torch::Tensor> past_frame_pairs(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset);
+// The pairs a position stands for: "future" = frame_pairs (the reference), "past" = past_frame_pairs.
+std::pair<torch::Tensor, torch::Tensor> pairs_at(const agents::sac::Replay& replay, const torch::Tensor& pos, int offset, const std::string& frames);
 
 // TPIL's rewards for a sampled n-step batch, [B, n]: column i is the reward of the transition
-// o_t+i -> o_t+i+1, P(expert | o_t+i+1, o_t+i+1+offset), from the discriminator as it is now.
-// The reward belongs to the frame the action led to, as in the reference's rollouts (which
-// record the image rendered after each step).
-torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset);
+// o_t+i -> o_t+i+1, pair_reward(kind) of the pair at o_t+i+1 (pairs_at: with "future" the pair
+// (o_t+i+1, o_t+i+1+offset), the reference's on-policy form, whose score depends on the actions
+// the replay stored after this one; with "past" (o_t+i+1-offset, o_t+i+1), which ends at the
+// frame the action led to), from the discriminator as it is now.
+torch::Tensor transition_rewards(FramePairDiscriminator& disc, const agents::sac::Replay& replay, const agents::sac::ReplayBatch& batch, int offset,
+                                 const std::string& kind = "prob", const std::string& frames = "future");
 
 }  // namespace sb::baselines::tpil

@@ -172,7 +172,7 @@ void write_screen_table(const fs::path& runs, const std::string& baseline, const
     std::string changes;
     // A key added to the code after the baseline ran is absent from its config; at its default
     // it is no change (the baseline behaved as the default does).
-    const json defaults = find_method(cfg.at("method").get<std::string>()).defaults();
+    const json defaults = default_config(find_method(cfg.at("method").get<std::string>()));  // the harness's keys too
     for (const json& op : json::diff(base, cfg)) {
       const std::string path = op.value("path", std::string());
       if (path == "/run/env_steps" || path == "/run/threads") continue;

@@ -193,6 +193,57 @@ TEST_F(TpilDiscriminatorTest, TransitionRewardsScoreTheFrameEachActionLedTo) {
   EXPECT_GT(r2.select(1, 0).mean().item<double>(), r.select(1, 0).mean().item<double>() + 0.05);
 }
 
+// The reward kinds are the same D read three ways: logit = log(p / (1 - p)), neg_log_novice =
+// -log(1 - p), with p = P(expert).
+TEST_F(TpilDiscriminatorTest, RewardKindsAreTheExpertProbabilityTransformed) {
+  FramePairDiscriminator d(cfg, 16);
+  {  // a D that is not at its near-0.5 init, so the transforms differ visibly
+    torch::NoGradGuard no_grad;
+    for (auto& p : d->parameters()) p.add_(torch::randn_like(p) * 0.03);
+  }
+  const torch::Tensor a = torch::randint(0, 256, {8, 16, 16, 3}, torch::kUInt8), b = torch::randint(0, 256, {8, 16, 16, 3}, torch::kUInt8);
+  const torch::Tensor p = d->expert_probability(a, b).to(torch::kDouble);
+  EXPECT_TRUE(torch::allclose(d->pair_reward(a, b, "prob").to(torch::kDouble), p));
+  EXPECT_TRUE(torch::allclose(d->pair_reward(a, b, "logit").to(torch::kDouble), (p / (1 - p)).log(), 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(d->pair_reward(a, b, "neg_log_novice").to(torch::kDouble), -(1 - p).log(), 1e-4, 1e-4));
+  EXPECT_GT(p.std().item<double>(), 1e-3);  // and not saturated: 0 < p < 1 in float
+  EXPECT_LT(p.max().item<double>(), 0.999);
+  EXPECT_GT(p.min().item<double>(), 0.001);
+  EXPECT_THROW(d->pair_reward(a, b, "sigmoid"), std::invalid_argument);
+}
+
+// Past pairs end at the frame the action led to: (o_t-3, o_t), the first repeating the
+// episode's first frame before t = 0; future pairs start there.
+TEST_F(TpilDiscriminatorTest, PastPairsEndAtTheFrameAndRepeatTheEpisodesFirstFrame) {
+  const int size = 16;
+  agents::sac::Replay replay({.capacity = 100, .image_size = size, .proprio_dims = 0, .action_dims = 6, .max_stack = 4});
+  for (int e = 0; e < 2; ++e) {
+    replay.start_episode(frame_obs(100 * e, size));
+    for (int k = 1; k <= 6; ++k) replay.append(sim::Action{}, 0.0, frame_obs(100 * e + 10 * k, size), false);
+  }
+  const torch::Tensor pos = torch::arange(0, 14, torch::kInt64);
+  const auto [first, last] = past_frame_pairs(replay, pos, 3);
+  const auto [at, later] = pairs_at(replay, pos, 3, "future");
+  for (long i = 0; i < pos.size(0); ++i) {
+    const int frame = at[i][0][0][0].item<int>(), base = frame >= 100 ? 100 : 0;
+    EXPECT_EQ(last[i][0][0][0].item<int>(), frame);
+    EXPECT_EQ(first[i][0][0][0].item<int>(), std::max(frame - 30, base));
+    EXPECT_EQ(later[i][0][0][0].item<int>(), std::min(frame + 30, base + 60));
+  }
+  EXPECT_THROW(pairs_at(replay, pos, 3, "sideways"), std::invalid_argument);
+}
+
+// The penalty is positive, trains the trunk, and is zero-weighted away at lambda 0.
+TEST_F(TpilDiscriminatorTest, GradientPenaltyOnTheClassLogitTrainsTheTrunk) {
+  FramePairDiscriminator d(cfg, 16);
+  auto frames = [] { return torch::randint(0, 256, {6, 16, 16, 3}, torch::kUInt8); };
+  const torch::Tensor gp = class_gradient_penalty(d, frames(), frames(), frames(), frames(), 10.0);
+  EXPECT_GT(gp.item<double>(), 0.0);
+  gp.backward();
+  EXPECT_GT(d->conv1->weight.grad().abs().sum().item<double>(), 0.0);
+  EXPECT_EQ(class_gradient_penalty(d, frames(), frames(), frames(), frames(), 0.0).item<double>(), 0.0);
+}
+
 struct TpilMethodTest : ::testing::Test {
   static inline fs::path dir, demos;
   static void SetUpTestSuite() {
@@ -205,28 +256,40 @@ struct TpilMethodTest : ::testing::Test {
   static agents::DataPaths data() { return {demos, demos, demos}; }
 };
 
+// The reference's form (reward = P(expert) on future pairs, no penalty) keeps its reward in
+// [0, 1]; the default (logit on past pairs, gradient penalty) logs a positive penalty.
 TEST_F(TpilMethodTest, SmokeRunLogsDiscriminatorAndRewardInRange) {
-  bench::RunRequest req;
-  req.config = bench::resolve_config(bench::find_method("tpil"), "cheetah", "d5a60e-20", 0, "smoke", {});
-  req.dir = dir / "run";
-  req.quiet = true;
-  req.data = data();
-  bench::run_training(req);
-  const auto rows = bench::read_csv(req.dir / "train.csv");
-  ASSERT_GE(rows.size(), 2u);
-  const auto& header = rows[0];
-  auto column = [&](const std::string& name) {
-    const auto it = std::find(header.begin(), header.end(), name);
-    EXPECT_NE(it, header.end()) << name;
-    return static_cast<std::size_t>(it - header.begin());
-  };
-  for (std::size_t r = 1; r < rows.size(); ++r) {
-    for (const char* key : {"d_loss", "d_class_ce", "d_domain_ce", "q_loss"}) EXPECT_TRUE(std::isfinite(std::stod(rows[r][column(key)]))) << key;
-    const double reward = std::stod(rows[r][column("reward_mean")]);
-    EXPECT_GE(reward, 0.0);
-    EXPECT_LE(reward, 1.0);
+  const std::vector<std::string> reference = {"agent.reward=prob", "agent.reward_frames=future", "agent.discriminator.gp_lambda=0"};
+  for (const bool literal : {true, false}) {
+    SCOPED_TRACE(literal ? "reference" : "default");
+    bench::RunRequest req;
+    req.config = bench::resolve_config(bench::find_method("tpil"), "cheetah", "d5a60e-20", 0, "smoke", literal ? reference : std::vector<std::string>{});
+    req.dir = dir / (literal ? "run-reference" : "run");
+    req.quiet = true;
+    req.data = data();
+    bench::run_training(req);
+    const auto rows = bench::read_csv(req.dir / "train.csv");
+    ASSERT_GE(rows.size(), 2u);
+    const auto& header = rows[0];
+    auto column = [&](const std::string& name) {
+      const auto it = std::find(header.begin(), header.end(), name);
+      EXPECT_NE(it, header.end()) << name;
+      return static_cast<std::size_t>(it - header.begin());
+    };
+    for (std::size_t r = 1; r < rows.size(); ++r) {
+      for (const char* key : {"d_loss", "d_class_ce", "d_domain_ce", "q_loss", "reward_mean", "d_gp"})
+        EXPECT_TRUE(std::isfinite(std::stod(rows[r][column(key)]))) << key;
+      const double reward = std::stod(rows[r][column("reward_mean")]), gp = std::stod(rows[r][column("d_gp")]);
+      if (literal) {
+        EXPECT_GE(reward, 0.0);
+        EXPECT_LE(reward, 1.0);
+        EXPECT_EQ(gp, 0.0);
+      } else {
+        EXPECT_GT(gp, 0.0);
+      }
+    }
+    EXPECT_EQ(bench::read_json_file(req.dir / "status.json")["state"], "finished");
   }
-  EXPECT_EQ(bench::read_json_file(req.dir / "status.json")["state"], "finished");
 }
 
 TEST_F(TpilMethodTest, CheckpointRoundTripContinuesIdentically) {
