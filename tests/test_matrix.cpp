@@ -10,6 +10,7 @@
 #include "benchmarks/harness/csv.hpp"
 #include "benchmarks/harness/file_lock.hpp"
 #include "benchmarks/scale/matrix.hpp"
+#include "benchmarks/report/calibration.hpp"
 #include "benchmarks/report/report.hpp"
 #include "tests/test_util.hpp"
 
@@ -147,4 +148,35 @@ TEST(Matrix, FailedCellIsReportedAndDoesNotStopTheOthers) {
   EXPECT_EQ(cell_state(s, cells[0]), CellState::kFailed);
   EXPECT_EQ(cell_state(s, cells[1]), CellState::kDone);
   fs::remove_all(runs);
+}
+
+// published.csv: dreamer against the published curve (ours interpolated at its steps inside our
+// range, the published one at our last step), vmail against our own dreamer; other views and
+// learners without a reference run are left out.
+TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
+  const fs::path dir = fresh_dir("calibration");
+  fs::create_directories(dir);
+  std::ofstream(dir / "published.in") << "env,method,env_step,published_mean,seeds,source\n"
+                                      << "cheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\ncheetah,drq,100000,200,10,paper B\n";
+  auto run = [](const std::string& method, const std::string& view, std::vector<std::pair<long, double>> curve) {
+    RunRecord r{"cheetah", method, view, 0, {}, false, {}};
+    for (auto [step, ret] : curve) r.evals.push_back({step, ret, 0.0, 5, 0, 0, 3, 90, -45});
+    return r;
+  };
+  const std::vector<RunRecord> runs = {run("dreamer", "d3a90e-45", {{0, 0}, {50000, 40}, {100000, 80}}),
+                                       run("dreamer", "d5a60e-20", {{0, 0}, {100000, 1}}),
+                                       run("vmail", "d3a90e-45", {{0, 0}, {50000, 20}, {100000, 40}}),
+                                       run("tpil", "d3a90e-45", {{0, 0}, {100000, 70}})};
+  ASSERT_EQ(write_calibration_report(runs, dir / "published.in", dir), 4);
+  EXPECT_EQ(slurp(dir / "published.csv"),
+            "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n"
+            "cheetah,dreamer,5000,4.0000,10.0000,paper A,0.4000,0.7000,0\n"
+            "cheetah,dreamer,100000,80.0000,95.5000,paper A,0.8377,0.7000,1\n"
+            "cheetah,vmail,50000,20.0000,40.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n"
+            "cheetah,vmail,100000,40.0000,80.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n");
+  EXPECT_EQ(slurp(dir / "published-points.csv"),
+            "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\n");
+  EXPECT_EQ(write_calibration_report({runs[1]}, dir / "published.in", dir / "none"), 0);  // nothing to compare: no files
+  EXPECT_FALSE(fs::exists(dir / "none"));
+  fs::remove_all(dir);
 }

@@ -16,6 +16,7 @@
 #include "benchmarks/harness/image_io.hpp"
 #include "benchmarks/scale/matrix.hpp"
 #include "benchmarks/harness/methods.hpp"
+#include "benchmarks/report/calibration.hpp"
 #include "benchmarks/report/plot.hpp"
 #include "benchmarks/report/report_extra.hpp"
 #include "benchmarks/harness/run_loop.hpp"
@@ -477,6 +478,7 @@ int write_report(const ReportRequest& req) {
   write_curves_csv(runs, out);
   write_consistency_csv(runs, out);
   write_summary_md(out);
+  const int calibration_rows = write_calibration_report(runs, source_dir() / "benchmarks" / "report" / "published_curves.csv", out);
   const int ablation_runs = write_ablation_report(root, out);
   const int robustness_episodes = write_robustness_report(root, out);
   if (req.figures) {
@@ -486,6 +488,7 @@ int write_report(const ReportRequest& req) {
   // Ablation cells sit one directory deeper (<variant>/<view>), so they count apart from the others.
   std::printf("report %s: %zu finished runs, %d ablation runs, %d robustness episodes (%d unfinished or unreadable left out) -> %s\n",
               req.name.c_str(), runs.size(), ablation_runs, robustness_episodes, skipped, out.c_str());
+  if (calibration_rows > 0) std::printf("report %s: published.csv: %d rows against the reference curves\n", req.name.c_str(), calibration_rows);
   return static_cast<int>(runs.size());
 }
 

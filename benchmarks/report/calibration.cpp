@@ -1,0 +1,115 @@
+#include "benchmarks/report/calibration.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <tuple>
+
+#include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/csv.hpp"
+#include "benchmarks/harness/usage_error.hpp"
+
+namespace sb::bench {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Curve = std::map<long, double>;  // env step -> mean return
+
+struct Reference {
+  std::string of;      // "published" or the control method whose curve it is
+  double target;
+};
+
+// Which curve each method is held against, and how close it should come.
+const std::map<std::string, Reference>& references() {
+  static const std::map<std::string, Reference> r = {{"dreamer", {"published", 0.7}}, {"drq", {"published", 0.7}}, {"vmail", {"dreamer", 0.7}},
+                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}}};
+  return r;
+}
+
+// Linear interpolation inside the curve's steps; NaN outside.
+double at(const Curve& c, long step) {
+  if (c.empty() || step < c.begin()->first || step > c.rbegin()->first) return NAN;
+  const auto hi = c.lower_bound(step);
+  if (hi->first == step) return hi->second;
+  const auto lo = std::prev(hi);
+  const double w = static_cast<double>(step - lo->first) / static_cast<double>(hi->first - lo->first);
+  return lo->second + w * (hi->second - lo->second);
+}
+
+std::string f4(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.4f", v);
+  return b;
+}
+
+}  // namespace
+
+int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path& published_curves, const fs::path& out) {
+  // Ours: the expert-view runs, mean over seeds at each evaluation step they all share.
+  std::map<std::pair<std::string, std::string>, std::map<long, std::pair<double, int>>> sums;
+  std::map<std::pair<std::string, std::string>, int> seeds;
+  for (const RunRecord& r : runs) {
+    if (r.view != "d3a90e-45") continue;
+    ++seeds[{r.env, r.method}];
+    for (const auto& e : r.evals) {
+      auto& s = sums[{r.env, r.method}][e.env_step];
+      s.first += e.return_mean, ++s.second;
+    }
+  }
+  std::map<std::pair<std::string, std::string>, Curve> ours;
+  for (const auto& [key, by_step] : sums)
+    for (const auto& [step, s] : by_step)
+      if (s.second == seeds[key]) ours[key][step] = s.first / s.second;
+
+  // Published: env, method, env_step, published_mean, seeds, source.
+  std::map<std::pair<std::string, std::string>, Curve> published;
+  std::map<std::pair<std::string, std::string>, std::string> sources;
+  std::map<std::pair<std::string, std::string>, std::vector<std::vector<std::string>>> published_rows;
+  if (!fs::exists(published_curves)) throw UsageError("no published curves at '" + published_curves.string() + "'");
+  const auto rows = read_csv(published_curves);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    if (r.size() != 6) throw UsageError("'" + published_curves.string() + "' line " + std::to_string(i + 1) + ": expected 6 columns");
+    published[{r[0], r[1]}][std::stol(r[2])] = std::stod(r[3]);
+    sources[{r[0], r[1]}] = r[5];
+    published_rows[{r[0], r[1]}].push_back(r);
+  }
+
+  std::string table = "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n";
+  std::string points = "env,method,env_step,published_mean,seeds,source\n";
+  int n = 0;
+  for (const char* env : {"walker", "cheetah"})
+    for (const auto& [method, ref] : references()) {
+      const auto mine = ours.find({env, method});
+      if (mine == ours.end()) continue;
+      const bool is_published = ref.of == "published";
+      const auto& theirs_map = is_published ? published : ours;
+      const auto theirs = theirs_map.find({env, is_published ? method : ref.of});
+      if (theirs == theirs_map.end()) continue;
+      const std::string source = is_published ? sources[{env, method}] : "this suite: " + ref.of + " from the expert view";
+      // The reference's steps inside our curve, and our last step.
+      std::map<long, std::pair<double, double>> compared;
+      for (const auto& [step, value] : theirs->second)
+        if (!std::isnan(at(mine->second, step)) && step > 0) compared[step] = {at(mine->second, step), value};
+      const long last = mine->second.rbegin()->first;
+      if (!std::isnan(at(theirs->second, last))) compared[last] = {mine->second.at(last), at(theirs->second, last)};
+      for (const auto& [step, pair] : compared) {
+        const double ratio = pair.second != 0 ? pair.first / pair.second : NAN;
+        table += std::string(env) + "," + method + "," + std::to_string(step) + "," + f4(pair.first) + "," + f4(pair.second) + "," + source + "," + f4(ratio) +
+                 "," + f4(ref.target) + "," + (ratio >= ref.target ? "1" : "0") + "\n";
+        ++n;
+      }
+      if (is_published && !compared.empty())
+        for (const auto& r : published_rows[{env, method}]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
+    }
+  if (n == 0) return 0;
+  write_file_atomic(out / "published.csv", table);
+  write_file_atomic(out / "published-points.csv", points);
+  return n;
+}
+
+}  // namespace sb::bench
