@@ -3,6 +3,8 @@
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <chrono>
 #include <map>
@@ -16,6 +18,14 @@ void set_compute_threads(int threads) {
 }
 
 int compute_threads() { return torch::get_num_threads(); }
+
+bool release_free_memory() {
+  // Looked up at run time: agents/ does not link jemalloc, only the binary does.
+  using Mallctl = int (*)(const char*, void*, std::size_t*, void*, std::size_t);
+  static const auto mallctl = reinterpret_cast<Mallctl>(::dlsym(RTLD_DEFAULT, "mallctl"));
+  if (!mallctl) return false;
+  return mallctl("arena.4096.purge", nullptr, nullptr, nullptr, 0) == 0;  // 4096 = MALLCTL_ARENAS_ALL
+}
 
 void seed_torch(std::uint64_t seed) { torch::manual_seed(seed); }
 

@@ -10,6 +10,12 @@ namespace sb::agents {
 // Intra-op threads for LibTorch and (through the shared libgomp) OpenBLAS.
 void set_compute_threads(int threads);
 int compute_threads();
+// Returns the allocator's unused dirty pages to the system, when the process runs on jemalloc
+// (the sensorbench binary links it with page decay off, for speed: deps.md P2b): without a purge
+// now and then, the fragments a growing replay leaves between the updates' short-lived tensors
+// are never given back, and a 100k-step run's resident set grew to the machine's 23 GB by 70k
+// env steps. Returns false when there is no jemalloc (a no-op then).
+bool release_free_memory();
 // Seeds LibTorch's global CPU generator.
 void seed_torch(std::uint64_t seed);
 // {"torch": "1.13.0", "blas": ..., "mkldnn": true, ...} for config.json.

@@ -196,6 +196,8 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   ASSERT_GT(ra.size(), 10u);
   EXPECT_EQ(ra, rb);
   EXPECT_EQ(read_csv(a / "camera.csv"), read_csv(b / "camera.csv"));
+  EXPECT_EQ(read_csv(a / "eval_episodes.csv"), read_csv(b / "eval_episodes.csv"));  // each eval episode's return, once
+  EXPECT_EQ(read_csv(a / "eval_episodes.csv").size(), 1 + (ra.size() - 1) * read_json_file(a / "config.json")["resolved"]["run"]["eval_episodes"].get<std::size_t>());
   fs::remove_all(a);
   fs::remove_all(b);
 }

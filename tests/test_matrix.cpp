@@ -12,6 +12,7 @@
 #include "benchmarks/scale/matrix.hpp"
 #include "benchmarks/report/calibration.hpp"
 #include "benchmarks/report/report.hpp"
+#include "benchmarks/report/statistics.hpp"
 #include "tests/test_util.hpp"
 
 using namespace sb::bench;
@@ -179,4 +180,25 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
   EXPECT_EQ(write_calibration_report({runs[1]}, dir / "published.in", dir / "none"), 0);  // nothing to compare: no files
   EXPECT_FALSE(fs::exists(dir / "none"));
   fs::remove_all(dir);
+}
+
+// The IQM is scipy's trim_mean(x, 0.25); its interval resamples seeds, is reproducible, and a
+// single seed has none.
+TEST(Report, InterquartileMeanAndItsStratifiedBootstrapInterval) {
+  EXPECT_DOUBLE_EQ(interquartile_mean({100, 1, 2, 3, 4, 5, 6, 7}), 4.5);  // 8 values: drop 2 at each end
+  EXPECT_DOUBLE_EQ(interquartile_mean({1, 2, 3}), 2.0);                  // below 4 values: the mean
+  const IqmInterval one = iqm_interval({{1, 2, 3, 4}});
+  EXPECT_DOUBLE_EQ(one.iqm, 2.5);
+  EXPECT_FALSE(one.has_interval);
+  EXPECT_EQ(one.note, "none: 1 seed");
+  const IqmInterval two = iqm_interval({{0, 0, 0, 0}, {10, 10, 10, 10}, {}});
+  EXPECT_DOUBLE_EQ(two.iqm, 5.0);
+  ASSERT_TRUE(two.has_interval);
+  EXPECT_EQ(two.note, "95% stratified bootstrap, 2 seeds");
+  EXPECT_DOUBLE_EQ(two.low, 0.0);    // both draws the low seed: a quarter of the resamples
+  EXPECT_DOUBLE_EQ(two.high, 10.0);
+  const IqmInterval again = iqm_interval({{0, 0, 0, 0}, {10, 10, 10, 10}});
+  EXPECT_EQ(again.low, two.low);
+  EXPECT_EQ(again.high, two.high);
+  EXPECT_EQ(iqm_interval({{}, {}}).note, "no per-episode returns (eval_episodes.csv)");
 }

@@ -33,7 +33,7 @@ std::uint64_t mix(std::uint64_t x) {
 struct LoopState {
   long env_steps = 0, episodes = 0, updates = 0;
   long next_train = 0, next_eval = 0, next_ckpt = 0, next_log = 0;
-  long eval_rows = 0, train_rows = 0, camera_rows = 0;
+  long eval_rows = 0, train_rows = 0, camera_rows = 0, episode_rows = 0;
   double wall_s = 0.0;
   double last_eval = NAN;
   std::map<std::string, double> accum;  // train scalars since the last train.csv row
@@ -45,7 +45,7 @@ struct LoopState {
   json to_json() const {
     return {{"env_steps", env_steps},     {"episodes", episodes},       {"updates", updates},         {"next_train", next_train},
             {"next_eval", next_eval},     {"next_ckpt", next_ckpt},     {"next_log", next_log},       {"eval_rows", eval_rows},
-            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"wall_s", wall_s},           {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
+            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"episode_rows", episode_rows}, {"wall_s", wall_s},           {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
             {"accum", accum},             {"accum_count", accum_count}, {"episode_return_sum", episode_return_sum},
             {"episode_view_error_sum", episode_view_error_sum},           {"episode_count", episode_count}};
   }
@@ -61,6 +61,7 @@ struct LoopState {
     s.eval_rows = j.at("eval_rows");
     s.train_rows = j.at("train_rows");
     s.camera_rows = j.at("camera_rows");
+    s.episode_rows = j.value("episode_rows", 0L);  // absent in checkpoints made before eval_episodes.csv
     s.wall_s = j.at("wall_s");
     s.last_eval = j.at("last_eval").is_null() ? NAN : j.at("last_eval").get<double>();
     s.accum = j.at("accum").get<std::map<std::string, double>>();
@@ -376,11 +377,13 @@ void run_training(const RunRequest& req) {
   write_json_file(config_file, record);
   write_json_file(dir / "status.json", {{"state", "running"}, {"env_steps", st.env_steps}, {"total_env_steps", total}});
 
-  CsvWriter eval_csv, train_csv, camera_csv;
+  CsvWriter eval_csv, train_csv, camera_csv, episodes_csv;
   eval_csv.open(dir / "eval.csv",
                 {"env_step", "wall_s", "return_mean", "return_std", "episodes", "camera_d", "camera_a", "camera_e", "view_error_start", "view_error_final"},
                 st.eval_rows);
   camera_csv.open(dir / "camera.csv", {"env_step", "episode", "t", "d", "a", "e"}, st.camera_rows);
+  // Each evaluation episode's return, for statistics over episodes (the report's interquartile mean).
+  episodes_csv.open(dir / "eval_episodes.csv", {"env_step", "episode", "return"}, st.episode_rows);
   if (fs::exists(dir / "train.csv")) train_csv.open(dir / "train.csv", {}, st.train_rows);
 
   const auto t_start = Clock::now();
@@ -390,6 +393,7 @@ void run_training(const RunRequest& req) {
   double rate_wall = wall();
   long rate_steps = st.env_steps, rate_updates = st.updates;
 
+  long last_purge = st.env_steps;  // when release_free_memory last ran
   auto do_eval = [&] {
     const EvalResult r = evaluate(*learner, env_cfg, eval_episodes, seed);
     const sim::Viewpoint cam = r.mean_final_camera();
@@ -400,9 +404,11 @@ void run_training(const RunRequest& req) {
         const auto& c = r.cameras[k][t];
         camera_csv.row({std::to_string(st.env_steps), std::to_string(k), std::to_string(t), fmt(c.d), fmt(c.a), fmt(c.e)});
       }
+    for (std::size_t k = 0; k < r.returns.size(); ++k) episodes_csv.row({std::to_string(st.env_steps), std::to_string(k), fmt(r.returns[k])});
     st.last_eval = r.mean();
     st.eval_rows = eval_csv.rows();
     st.camera_rows = camera_csv.rows();
+    st.episode_rows = episodes_csv.rows();
     while (st.next_eval <= st.env_steps) st.next_eval += eval_every;
   };
   auto write_train_row = [&] {
@@ -480,6 +486,8 @@ void run_training(const RunRequest& req) {
           ++st.accum_count;
         }
         st.next_train += train_every;
+        // A purge costs one update's page faults; once per 1,000 env steps is enough (runtime.hpp).
+        if (st.env_steps - last_purge >= 1000) agents::release_free_memory(), last_purge = st.env_steps;
       }
       if (st.env_steps >= st.next_log) {
         write_train_row();

@@ -18,6 +18,7 @@
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/report/calibration.hpp"
 #include "benchmarks/report/plot.hpp"
+#include "benchmarks/report/statistics.hpp"
 #include "benchmarks/report/report_extra.hpp"
 #include "benchmarks/harness/run_loop.hpp"
 #include "sim/viewpoint.hpp"
@@ -96,6 +97,17 @@ std::vector<RunRecord::Eval> read_evals(const fs::path& file) {
   return out;
 }
 
+// The per-episode returns of the evaluation at `env_step` (none when the file is absent: runs
+// made before eval_episodes.csv).
+std::vector<double> read_final_episodes(const fs::path& file, long env_step) {
+  std::vector<double> out;
+  if (!fs::exists(file)) return out;
+  const auto rows = read_csv(file);
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    if (rows[i].size() >= 3 && std::stol(rows[i][0]) == env_step) out.push_back(num(rows[i][2]));
+  return out;
+}
+
 double mean_of(const std::vector<double>& v) {
   double s = 0;
   int n = 0;
@@ -118,6 +130,7 @@ std::vector<std::vector<const RunRecord*>> groups_of(const std::vector<RunRecord
 struct Final {
   long env_steps = 0;
   Pooled ret;
+  IqmInterval iqm;
   double err_start = kNaN, err_final = kNaN, d = kNaN, a = kNaN, e = kNaN;
 };
 
@@ -126,14 +139,17 @@ Final final_of(const std::vector<const RunRecord*>& group) {
   Final f;
   std::vector<RunRecord::Eval> last;
   std::vector<double> es, ef, d, a, e;
+  std::vector<std::vector<double>> episodes;
   f.env_steps = std::numeric_limits<long>::max();
   for (const RunRecord* r : group) {
     const auto& x = r->evals.back();
+    episodes.push_back(r->final_episodes);
     last.push_back(x);
     f.env_steps = std::min(f.env_steps, x.env_step);
     es.push_back(x.view_error_start), ef.push_back(x.view_error_final), d.push_back(x.camera_d), a.push_back(x.camera_a), e.push_back(x.camera_e);
   }
   f.ret = pool(last);
+  f.iqm = iqm_interval(episodes);
   f.err_start = mean_of(es), f.err_final = mean_of(ef), f.d = mean_of(d), f.a = mean_of(a), f.e = mean_of(e);
   return f;
 }
@@ -161,14 +177,15 @@ std::vector<CurvePoint> curve_of(const std::vector<const RunRecord*>& group) {
 void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::ostringstream s;
   s << "env,method,view,seeds,env_steps,return_mean,return_std,normalized_mean,view_error_start,view_error_final,"
-       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged\n";
+       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged,iqm,iqm_ci_low,iqm_ci_high,interval\n";
   for (const auto& g : groups_of(runs)) {
     const Final f = final_of(g);
     const double expert = expert_return(g[0]->env);
     s << g[0]->env << ',' << g[0]->method << ',' << g[0]->view << ',' << g.size() << ',' << f.env_steps << ',' << f4(f.ret.mean) << ','
       << f4(f.ret.std) << ',' << f4(f.ret.mean / expert) << ',' << f4(f.err_start) << ',' << f4(f.err_final) << ',' << view_label(g[0]->view)
       << ',' << f4(expert) << ',' << f.ret.episodes << ',' << f4(f.d) << ',' << f4(f.a) << ',' << f4(f.e) << ',' << (g[0]->privileged ? 1 : 0)
-      << '\n';
+      << ',' << f4(f.iqm.iqm) << ',' << (f.iqm.has_interval ? f4(f.iqm.low) : "") << ',' << (f.iqm.has_interval ? f4(f.iqm.high) : "") << ','
+      << f.iqm.note << '\n';
   }
   write_file_atomic(out / "final.csv", s.str());
 }
@@ -201,7 +218,8 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
   for (const auto& r : runs) envs.insert(r.env);
   std::ostringstream s;
   s << "env,initial_view,view,sensor_seeds,sensor_mean,sensor_std,vmail_seeds,vmail_mean,vmail_std,"
-       "paper_sensor_mean,paper_sensor_std,paper_vmail_mean,paper_vmail_std,sensor_minus_paper,vmail_minus_paper\n";
+       "paper_sensor_mean,paper_sensor_std,paper_vmail_mean,paper_vmail_std,sensor_minus_paper,vmail_minus_paper,"
+       "sensor_iqm,sensor_iqm_ci_low,sensor_iqm_ci_high,vmail_iqm,vmail_iqm_ci_low,vmail_iqm_ci_high\n";
   for (const auto& env : {std::string("walker"), std::string("cheetah")}) {
     if (!envs.count(env)) continue;
     for (const char* label : {"expert", "easy", "medium", "hard"}) {
@@ -209,18 +227,21 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
       const std::string name = view_label(view);
       s << env << ',' << name << ',' << view;
       std::map<std::string, double> ours;
+      std::string iqm_cells;
       for (const std::string method : {"sensor", "vmail"}) {
         std::vector<const RunRecord*> g;
         for (const auto& r : runs)
           if (r.env == env && r.method == method && r.view == view) g.push_back(&r);
         const Final f = g.empty() ? Final{} : final_of(g);
         ours[method] = g.empty() ? kNaN : f.ret.mean;
+        iqm_cells += "," + (g.empty() ? std::string() : f4(f.iqm.iqm)) + "," + (f.iqm.has_interval ? f4(f.iqm.low) : "") + "," +
+                     (f.iqm.has_interval ? f4(f.iqm.high) : "");
         s << ',' << g.size() << ',' << (g.empty() ? "" : f4(f.ret.mean)) << ',' << (g.empty() ? "" : f4(f.ret.std));
       }
       const auto row = paper.count(name) ? paper.at(name) : std::map<std::string, std::pair<double, double>>{};
       auto p = [&](const std::string& m) { return row.count(m) ? row.at(m) : std::pair<double, double>{kNaN, kNaN}; };
       s << ',' << f4(p("SENSOR").first) << ',' << f4(p("SENSOR").second) << ',' << f4(p("V-MAIL").first) << ',' << f4(p("V-MAIL").second) << ','
-        << f4(ours["sensor"] - p("SENSOR").first) << ',' << f4(ours["vmail"] - p("V-MAIL").first) << '\n';
+        << f4(ours["sensor"] - p("SENSOR").first) << ',' << f4(ours["vmail"] - p("V-MAIL").first) << iqm_cells << '\n';
     }
   }
   write_file_atomic(out / "consistency.csv", s.str());
@@ -242,8 +263,8 @@ void write_summary_md(const fs::path& out) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
   s << "# Report summary\n\nWritten by `sensorbench report` from `final.csv` and `consistency.csv` beside this file; the CSVs hold every digit.\n\n";
-  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | normalised | camera error start -> final |\n"
-       "|---|---|---|---|---|---|---|---|\n";
+  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | IQM [95% CI] | normalised | camera error start -> final |\n"
+       "|---|---|---|---|---|---|---|---|---|\n";
   if (!final_rows.empty()) {
     const auto& h = final_rows[0];
     for (std::size_t i = 1; i < final_rows.size(); ++i) {
@@ -251,8 +272,10 @@ void write_summary_md(const fs::path& out) {
       const std::string privileged = r.at(col(h, "privileged")) == "1" ? " (privileged)" : "";
       s << "| " << r.at(col(h, "env")) << " | " << r.at(col(h, "method")) << privileged << " | " << r.at(col(h, "view_label")) << " ("
         << r.at(col(h, "view")) << ") | " << r.at(col(h, "seeds")) << " | " << r.at(col(h, "env_steps")) << " | "
-        << md_number(r.at(col(h, "return_mean")), 1) << " +- " << md_number(r.at(col(h, "return_std")), 1) << " | "
-        << md_number(r.at(col(h, "normalized_mean")), 3) << " | " << md_number(r.at(col(h, "view_error_start")), 2) << " -> "
+        << md_number(r.at(col(h, "return_mean")), 1) << " +- " << md_number(r.at(col(h, "return_std")), 1) << " | " << md_number(r.at(col(h, "iqm")), 1)
+        << (r.at(col(h, "iqm_ci_low")).empty() ? " (" + r.at(col(h, "interval")) + ")"
+                                              : " [" + md_number(r.at(col(h, "iqm_ci_low")), 1) + ", " + md_number(r.at(col(h, "iqm_ci_high")), 1) + "]")
+        << " | " << md_number(r.at(col(h, "normalized_mean")), 3) << " | " << md_number(r.at(col(h, "view_error_start")), 2) << " -> "
         << md_number(r.at(col(h, "view_error_final")), 2) << " |\n";
     }
   }
@@ -451,6 +474,7 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
             r.privileged = is_privileged(r.method, config.value("resolved", json::object()).value("agent", json::object()));
             r.evals = read_evals(seed.path() / "eval.csv");
             if (r.evals.empty()) throw UsageError("no evaluations");
+            r.final_episodes = read_final_episodes(seed.path() / "eval_episodes.csv", r.evals.back().env_step);
           } catch (const std::exception&) {
             ++skip;
             continue;

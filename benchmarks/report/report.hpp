@@ -21,6 +21,7 @@ struct RunRecord {
     double view_error_start, view_error_final, camera_d, camera_a, camera_e;
   };
   std::vector<Eval> evals;
+  std::vector<double> final_episodes;  // the last evaluation's per-episode returns (eval_episodes.csv; empty for older runs)
 };
 
 // Every finished run under `root` (= runs/<name>); unfinished or broken ones are counted in

@@ -1,0 +1,26 @@
+// Issue 18's statistics for the report: the interquartile mean (IQM) over seeds x final-eval
+// episodes and a 95% stratified-bootstrap confidence interval of it, as rliable reports (Agarwal
+// et al. 2021): a row is one task, so the bootstrap resamples its runs (seeds) with replacement,
+// each drawn seed bringing all of its episodes. The bootstrap's generator has a fixed seed, so a
+// report regenerates byte-identically. With one seed there is no interval to have.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace sb::bench {
+
+// scipy.stats.trim_mean(x, 0.25): drop floor(n / 4) values at each end of the sorted x, average
+// the rest (the plain mean below 4 values). NaN for no values.
+double interquartile_mean(std::vector<double> x);
+
+struct IqmInterval {
+  double iqm = 0, low = 0, high = 0;
+  bool has_interval = false;  // at least 2 seeds
+  std::string note;           // "95% stratified bootstrap, N seeds" or why there is none
+};
+
+// `per_seed`: each seed's final-eval episode returns. Seeds without episodes are left out.
+IqmInterval iqm_interval(const std::vector<std::vector<double>>& per_seed, int resamples = 2000);
+
+}  // namespace sb::bench
