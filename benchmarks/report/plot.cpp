@@ -10,8 +10,10 @@ namespace sb::bench {
 
 cv::Scalar palette(int i) {
   static const cv::Scalar colours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214}, {189, 103, 148},
-                                       {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
-  return colours[i % 10];
+                                       {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23},
+                                       {0, 128, 128},  {128, 0, 128},   {0, 69, 139},    {139, 139, 0}};
+  constexpr int n = sizeof(colours) / sizeof(colours[0]);  // as many as registered methods, so none shares a colour
+  return colours[i % n];
 }
 
 namespace {
