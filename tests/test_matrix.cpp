@@ -3,6 +3,7 @@
 // regenerate byte-identically and leave out running cells.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -108,6 +109,15 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   EXPECT_EQ(final_rows[1][0], "walker");
   EXPECT_EQ(final_rows[1][3], "2");
   EXPECT_EQ(final_rows[1][4], "400");
+  // Two seeds with per-episode returns: final.csv and curves.csv carry an IQM interval, and the
+  // learning-curve figure's label says it draws that interval.
+  auto column = [](const std::vector<std::vector<std::string>>& rows, const std::string& name) {
+    return static_cast<std::size_t>(std::find(rows[0].begin(), rows[0].end(), name) - rows[0].begin());
+  };
+  EXPECT_FALSE(final_rows[1].at(column(final_rows, "iqm_ci_low")).empty());
+  EXPECT_EQ(final_rows[1].at(column(final_rows, "interval")), "95% stratified bootstrap over 2 seeds");
+  const auto curve_rows = read_csv(runs / "report1" / "curves.csv");
+  EXPECT_FALSE(curve_rows.back().at(column(curve_rows, "iqm_ci_high")).empty());
   // summary.md: the same rows as markdown, rounded; identical across reruns.
   const std::string md = slurp(runs / "report1" / "summary.md");
   EXPECT_EQ(md, slurp(runs / "report2" / "summary.md"));
@@ -194,7 +204,7 @@ TEST(Report, InterquartileMeanAndItsStratifiedBootstrapInterval) {
   const IqmInterval two = iqm_interval({{0, 0, 0, 0}, {10, 10, 10, 10}, {}});
   EXPECT_DOUBLE_EQ(two.iqm, 5.0);
   ASSERT_TRUE(two.has_interval);
-  EXPECT_EQ(two.note, "95% stratified bootstrap, 2 seeds");
+  EXPECT_EQ(two.note, "95% stratified bootstrap over 2 seeds");
   EXPECT_DOUBLE_EQ(two.low, 0.0);    // both draws the low seed: a quarter of the resamples
   EXPECT_DOUBLE_EQ(two.high, 10.0);
   const IqmInterval again = iqm_interval({{0, 0, 0, 0}, {10, 10, 10, 10}});

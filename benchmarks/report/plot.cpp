@@ -48,6 +48,7 @@ cv::Mat Plot::render(int width, int height) const {
       const double b = s.band.empty() || !std::isfinite(s.band[i]) ? 0.0 : s.band[i];
       x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
       y0 = std::min(y0, s.y[i] - b), y1 = std::max(y1, s.y[i] + b);
+      if (!s.lo.empty() && std::isfinite(s.lo[i]) && std::isfinite(s.hi[i])) y0 = std::min(y0, s.lo[i]), y1 = std::max(y1, s.hi[i]);
     }
   if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
   if (x1 <= x0) x1 = x0 + 1;
@@ -75,20 +76,23 @@ cv::Mat Plot::render(int width, int height) const {
   // Bands first, then lines.
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
-    if (s.band.empty() || s.x.size() < 2) continue;
+    const bool interval = !s.lo.empty() && s.lo.size() == s.x.size() && s.hi.size() == s.x.size();
+    if ((s.band.empty() && !interval) || s.x.size() < 2) continue;
     const cv::Scalar c = s.colour == cv::Scalar(0, 0, 0) ? palette(static_cast<int>(k)) : s.colour;
     std::vector<cv::Point> poly;
-    for (std::size_t i = 0; i < s.x.size(); ++i) poly.push_back(px(s.x[i], s.y[i] + s.band[i]));
-    for (std::size_t i = s.x.size(); i-- > 0;) poly.push_back(px(s.x[i], s.y[i] - s.band[i]));
+    for (std::size_t i = 0; i < s.x.size(); ++i) poly.push_back(px(s.x[i], interval ? s.hi[i] : s.y[i] + s.band[i]));
+    for (std::size_t i = s.x.size(); i-- > 0;) poly.push_back(px(s.x[i], interval ? s.lo[i] : s.y[i] - s.band[i]));
     cv::Mat overlay = img.clone();
     cv::fillPoly(overlay, std::vector<std::vector<cv::Point>>{poly}, c, cv::LINE_AA);
     cv::addWeighted(overlay, 0.2, img, 0.8, 0, img);
   }
   int legend_y = area.y + 14;
-  int labelled = 0;
-  for (const auto& s : series) labelled += !s.label.empty();
+  int labelled = 0, legend_w = 150;  // as wide as the longest label needs (150 px at the least)
+  for (const auto& s : series)
+    if (!s.label.empty()) ++labelled, legend_w = std::max(legend_w, cv::getTextSize(s.label, font, 0.4, 1, nullptr).width + 36);
   if (labelled)  // keep the legend readable over the curves
-    cv::rectangle(img, {area.x + area.width - 156, area.y + 2}, {area.x + area.width - 2, area.y + 6 + 16 * labelled}, cv::Scalar(255, 255, 255), cv::FILLED);
+    cv::rectangle(img, {area.x + area.width - legend_w - 6, area.y + 2}, {area.x + area.width - 2, area.y + 6 + 16 * labelled}, cv::Scalar(255, 255, 255),
+                  cv::FILLED);
   for (std::size_t k = 0; k < series.size(); ++k) {
     const Series& s = series[k];
     const cv::Scalar c = s.colour == cv::Scalar(0, 0, 0) ? palette(static_cast<int>(k)) : s.colour;
@@ -107,8 +111,8 @@ cv::Mat Plot::render(int width, int height) const {
     }
     if (s.x.size() == 1) cv::circle(img, px(s.x[0], s.y[0]), 3, c, cv::FILLED, cv::LINE_AA);
     if (!s.label.empty()) {
-      cv::line(img, {area.x + area.width - 150, legend_y - 4}, {area.x + area.width - 125, legend_y - 4}, c, 2, cv::LINE_AA);
-      cv::putText(img, s.label, {area.x + area.width - 120, legend_y}, font, 0.4, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
+      cv::line(img, {area.x + area.width - legend_w, legend_y - 4}, {area.x + area.width - legend_w + 25, legend_y - 4}, c, 2, cv::LINE_AA);
+      cv::putText(img, s.label, {area.x + area.width - legend_w + 30, legend_y}, font, 0.4, cv::Scalar(30, 30, 30), 1, cv::LINE_AA);
       legend_y += 16;
     }
   }

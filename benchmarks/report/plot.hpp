@@ -14,6 +14,7 @@ struct Series {
   std::vector<double> band;  // +- band around y (empty: none)
   bool dashed = false;
   cv::Scalar colour{0, 0, 0};  // BGR; black = pick from the palette
+  std::vector<double> lo, hi;  // or an interval [lo, hi] at each x (both empty: none), drawn instead of band
 };
 
 struct Plot {

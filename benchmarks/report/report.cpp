@@ -97,14 +97,14 @@ std::vector<RunRecord::Eval> read_evals(const fs::path& file) {
   return out;
 }
 
-// The per-episode returns of the evaluation at `env_step` (none when the file is absent: runs
-// made before eval_episodes.csv).
-std::vector<double> read_final_episodes(const fs::path& file, long env_step) {
-  std::vector<double> out;
+// Every evaluation's per-episode returns by env step (none when the file is absent: runs made
+// before eval_episodes.csv).
+std::map<long, std::vector<double>> read_episode_returns(const fs::path& file) {
+  std::map<long, std::vector<double>> out;
   if (!fs::exists(file)) return out;
   const auto rows = read_csv(file);
   for (std::size_t i = 1; i < rows.size(); ++i)
-    if (rows[i].size() >= 3 && std::stol(rows[i][0]) == env_step) out.push_back(num(rows[i][2]));
+    if (rows[i].size() >= 3) out[std::stol(rows[i][0])].push_back(num(rows[i][2]));
   return out;
 }
 
@@ -159,17 +159,23 @@ struct CurvePoint {
   int seeds;
   Pooled ret;
   double err_final;
+  IqmInterval iqm;  // over the seeds' episodes at this step
 };
 
 std::vector<CurvePoint> curve_of(const std::vector<const RunRecord*>& group) {
   std::map<long, std::vector<RunRecord::Eval>> at;
+  std::map<long, std::vector<std::vector<double>>> episodes;
   for (const RunRecord* r : group)
-    for (const auto& x : r->evals) at[x.env_step].push_back(x);
+    for (const auto& x : r->evals) {
+      at[x.env_step].push_back(x);
+      const auto e = r->episodes_by_step.find(x.env_step);
+      episodes[x.env_step].push_back(e == r->episodes_by_step.end() ? std::vector<double>{} : e->second);
+    }
   std::vector<CurvePoint> out;
   for (const auto& [step, evals] : at) {
     std::vector<double> ef;
     for (const auto& x : evals) ef.push_back(x.view_error_final);
-    out.push_back({step, static_cast<int>(evals.size()), pool(evals), mean_of(ef)});
+    out.push_back({step, static_cast<int>(evals.size()), pool(evals), mean_of(ef), iqm_interval(episodes[step])});
   }
   return out;
 }
@@ -192,11 +198,12 @@ void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
 
 void write_curves_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::ostringstream s;
-  s << "env,method,view,env_step,seeds,return_mean,return_std,view_error_final\n";
+  s << "env,method,view,env_step,seeds,return_mean,return_std,view_error_final,iqm,iqm_ci_low,iqm_ci_high\n";
   for (const auto& g : groups_of(runs))
     for (const auto& p : curve_of(g))
       s << g[0]->env << ',' << g[0]->method << ',' << g[0]->view << ',' << p.step << ',' << p.seeds << ',' << f4(p.ret.mean) << ','
-        << f4(p.ret.std) << ',' << f4(p.err_final) << '\n';
+        << f4(p.ret.std) << ',' << f4(p.err_final) << ',' << f4(p.iqm.iqm) << ',' << (p.iqm.has_interval ? f4(p.iqm.low) : "") << ','
+        << (p.iqm.has_interval ? f4(p.iqm.high) : "") << '\n';
   write_file_atomic(out / "curves.csv", s.str());
 }
 
@@ -297,7 +304,8 @@ void write_summary_md(const fs::path& out) {
   write_file_atomic(out / "summary.md", s.str());
 }
 
-// Learning curves per env and view (mean +- pooled std), the expert and BC as dashed lines;
+// Learning curves per env and view (mean +- pooled std, or the IQM and its 95% interval where
+// every point has one), the expert and BC as dashed lines;
 // the camera's final error per env and view; the camera trajectory of each method's last eval.
 void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::map<std::pair<std::string, std::string>, std::vector<std::vector<const RunRecord*>>> by_env_view;
@@ -310,11 +318,20 @@ void write_figures(const std::vector<RunRecord>& runs, const fs::path& out) {
     for (const auto& g : groups) {
       const auto curve = curve_of(g);
       Series s, e;
-      s.label = g[0]->method + (g[0]->privileged ? " (privileged state)" : "") + (g.size() > 1 ? " (" + std::to_string(g.size()) + " seeds)" : "");
-      e.label = s.label;
+      // With an interval at every point (2+ seeds with per-episode returns): the IQM and its 95%
+      // interval; otherwise the mean and the pooled std, as the label says.
+      const bool intervals = !curve.empty() && std::all_of(curve.begin(), curve.end(), [](const CurvePoint& p) { return p.iqm.has_interval; });
+      const std::string seeds = g.size() > 1 ? " (" + std::to_string(g.size()) + " seeds" : "";
+      s.label = g[0]->method + (g[0]->privileged ? " (privileged state)" : "") + (seeds.empty() ? "" : seeds + (intervals ? ", IQM, CI)" : ")"));
+      e.label = g[0]->method + (g[0]->privileged ? " (privileged state)" : "") + (seeds.empty() ? "" : seeds + ")");
       s.colour = e.colour = method_colour(g[0]->method);
       for (const auto& p : curve) {
-        s.x.push_back(static_cast<double>(p.step)), s.y.push_back(p.ret.mean), s.band.push_back(p.ret.std);
+        s.x.push_back(static_cast<double>(p.step));
+        if (intervals) {
+          s.y.push_back(p.iqm.iqm), s.lo.push_back(p.iqm.low), s.hi.push_back(p.iqm.high);
+        } else {
+          s.y.push_back(p.ret.mean), s.band.push_back(p.ret.std);
+        }
         e.x.push_back(static_cast<double>(p.step)), e.y.push_back(p.err_final);
         x_max = std::max(x_max, static_cast<double>(p.step));
       }
@@ -474,7 +491,8 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
             r.privileged = is_privileged(r.method, config.value("resolved", json::object()).value("agent", json::object()));
             r.evals = read_evals(seed.path() / "eval.csv");
             if (r.evals.empty()) throw UsageError("no evaluations");
-            r.final_episodes = read_final_episodes(seed.path() / "eval_episodes.csv", r.evals.back().env_step);
+            r.episodes_by_step = read_episode_returns(seed.path() / "eval_episodes.csv");
+            if (r.episodes_by_step.count(r.evals.back().env_step)) r.final_episodes = r.episodes_by_step.at(r.evals.back().env_step);
           } catch (const std::exception&) {
             ++skip;
             continue;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,7 @@ struct RunRecord {
   };
   std::vector<Eval> evals;
   std::vector<double> final_episodes;  // the last evaluation's per-episode returns (eval_episodes.csv; empty for older runs)
+  std::map<long, std::vector<double>> episodes_by_step;  // every evaluation's, by env step (the same file)
 };
 
 // Every finished run under `root` (= runs/<name>); unfinished or broken ones are counted in

@@ -59,7 +59,7 @@ IqmInterval iqm_interval(const std::vector<std::vector<double>>& per_seed, int r
   out.low = percentile(stats, 2.5);
   out.high = percentile(stats, 97.5);
   out.has_interval = true;
-  out.note = "95% stratified bootstrap, " + std::to_string(seeds.size()) + " seeds";
+  out.note = "95% stratified bootstrap over " + std::to_string(seeds.size()) + " seeds";  // no comma: a CSV field
   return out;
 }
 

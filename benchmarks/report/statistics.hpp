@@ -17,7 +17,7 @@ double interquartile_mean(std::vector<double> x);
 struct IqmInterval {
   double iqm = 0, low = 0, high = 0;
   bool has_interval = false;  // at least 2 seeds
-  std::string note;           // "95% stratified bootstrap, N seeds" or why there is none
+  std::string note;           // "95% stratified bootstrap over N seeds" or why there is none
 };
 
 // `per_seed`: each seed's final-eval episode returns. Seeds without episodes are left out.
