@@ -28,6 +28,7 @@ using json = nlohmann::json;
 using sb::test::fresh_dir;
 using sb::test::run_binary;
 using sb::test::slurp;
+using sb::test::with_args;
 
 using sb::test::error_of;
 
@@ -38,12 +39,6 @@ std::vector<std::vector<std::string>> eval_rows(const fs::path& run) {
   auto rows = read_csv(run / "eval.csv");
   for (auto& r : rows) r.erase(r.begin() + 1);
   return rows;
-}
-
-// base + extra, for the runs of one test that differ in a few arguments.
-std::vector<std::string> with_args(std::vector<std::string> base, const std::vector<std::string>& extra) {
-  base.insert(base.end(), extra.begin(), extra.end());
-  return base;
 }
 
 // Starts the binary with `args` and SIGKILLs it as soon as `run` holds a complete checkpoint at

@@ -89,10 +89,15 @@ torch::Tensor FramePairDiscriminatorImpl::encode_float(const torch::Tensor& x) {
 
 torch::Tensor FramePairDiscriminatorImpl::encode(const torch::Tensor& frames) { return encode_float(to_float(frames)); }
 
-torch::Tensor FramePairDiscriminatorImpl::class_logit_float(const torch::Tensor& x_t, const torch::Tensor& x_tk) {
+torch::Tensor FramePairDiscriminatorImpl::class_logits(const torch::Tensor& x_t, const torch::Tensor& x_tk) {
+  // One trunk pass over both frames (shared weights).
   const long b = x_t.size(0);
   const torch::Tensor f = encode_float(torch::cat({x_t, x_tk}, 0));
-  const torch::Tensor logits = class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1));
+  return class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1));
+}
+
+torch::Tensor FramePairDiscriminatorImpl::class_logit_float(const torch::Tensor& x_t, const torch::Tensor& x_tk) {
+  const torch::Tensor logits = class_logits(x_t, x_tk);
   return (logits.select(1, kExpert) - logits.select(1, kNovice)).unsqueeze(1);
 }
 
@@ -106,18 +111,13 @@ DiscriminatorOutput FramePairDiscriminatorImpl::forward(const torch::Tensor& fra
 
 torch::Tensor FramePairDiscriminatorImpl::expert_probability(const torch::Tensor& frames_t, const torch::Tensor& frames_tk) {
   torch::NoGradGuard no_grad;
-  const long b = frames_t.size(0);
-  const torch::Tensor f = encode(torch::cat({frames_t, frames_tk}, 0));
-  const torch::Tensor logits = class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1));
-  return torch::softmax(logits, 1).select(1, kExpert);
+  return torch::softmax(class_logits(to_float(frames_t), to_float(frames_tk)), 1).select(1, kExpert);
 }
 
 torch::Tensor FramePairDiscriminatorImpl::pair_reward(const torch::Tensor& frames_t, const torch::Tensor& frames_tk, const std::string& kind) {
   if (kind == "prob") return expert_probability(frames_t, frames_tk);
   torch::NoGradGuard no_grad;
-  const long b = frames_t.size(0);
-  const torch::Tensor f = encode(torch::cat({frames_t, frames_tk}, 0));
-  const torch::Tensor log_p = torch::log_softmax(class_head->forward(torch::cat({f.narrow(0, 0, b), f.narrow(0, b, b)}, 1)), 1);
+  const torch::Tensor log_p = torch::log_softmax(class_logits(to_float(frames_t), to_float(frames_tk)), 1);
   if (kind == "logit") return log_p.select(1, kExpert) - log_p.select(1, kNovice);
   if (kind == "neg_log_novice") return -log_p.select(1, kNovice);
   throw std::invalid_argument("tpil: unknown reward kind '" + kind + "'");

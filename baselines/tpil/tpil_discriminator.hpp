@@ -51,6 +51,8 @@ struct FramePairDiscriminatorImpl : torch::nn::Module {
   torch::Tensor encode_float(const torch::Tensor& x);
   // uint8 frames -> the float input encode_float takes.
   static torch::Tensor to_float(const torch::Tensor& frames);
+  // The class head's logits [B, 2] of float pairs, with a graph.
+  torch::Tensor class_logits(const torch::Tensor& x_t, const torch::Tensor& x_tk);
   // log P(expert) - log P(novice) of float pairs, [B, 1], with a graph (the gradient penalty's f).
   torch::Tensor class_logit_float(const torch::Tensor& x_t, const torch::Tensor& x_tk);
   // Both heads on a batch of pairs (o_t, o_t+k), the domain head behind a reversal of scale

@@ -40,12 +40,6 @@ double at(const Curve& c, long step) {
   return lo->second + w * (hi->second - lo->second);
 }
 
-std::string f4(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.4f", v);
-  return b;
-}
-
 }  // namespace
 
 int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path& published_curves, const fs::path& out) {

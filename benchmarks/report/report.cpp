@@ -48,14 +48,6 @@ bool is_privileged(const std::string& method, const json& agent) {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Fixed formatting keeps regenerated CSVs byte-identical and diffs readable.
-std::string f4(double v) {
-  if (std::isnan(v)) return "";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.4f", v);
-  return buf;
-}
-
 int method_rank(const std::string& m) {
   const auto& order = paper_methods();
   const auto it = std::find(order.begin(), order.end(), m);
@@ -464,6 +456,13 @@ double expert_return(const std::string& env) {
   const fs::path file = source_dir() / "results" / "experts" / (env + "-eval10.json");
   if (!fs::exists(file)) return kNaN;
   return read_json_file(file).value("return_mean", kNaN);
+}
+
+std::string f4(double v) {
+  if (std::isnan(v)) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4f", v);
+  return buf;
 }
 
 std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {

@@ -38,6 +38,10 @@ struct Pooled {
 };
 Pooled pool(const std::vector<RunRecord::Eval>& evals);
 
+// As every report CSV prints numbers: four decimals, NaN as an empty field (fixed formatting
+// keeps regenerated CSVs byte-identical and diffs readable).
+std::string f4(double v);
+
 // The expert's return for normalisation (results/experts/<env>-eval10.json), NaN if missing.
 double expert_return(const std::string& env);
 

@@ -68,13 +68,6 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? NAN : s / static_cast<double>(v.size());
 }
 
-// As final.csv prints numbers: four decimals, NaN as an empty field.
-std::string f4(double v) {
-  if (std::isnan(v)) return "";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.4f", v);
-  return buf;
-}
 
 }  // namespace
 
