@@ -1,6 +1,8 @@
 // The harness: config layering and rejection, CSV resume, the training loop with the
 // trivial learner, and kill-and-resume equivalence of a real (SAC) run.
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -445,4 +447,23 @@ TEST(Experts, ShippedExpertsScoreAsTheirShippedEvaluation) {
     for (std::size_t i = 0; i < shipped["returns"].size(); ++i)
       EXPECT_NEAR(now["returns"][i].get<double>(), shipped["returns"][i].get<double>(), 1e-9) << env << " episode " << i;
   }
+}
+
+// The preset screen's figure of return against core-hours: the x column divided by --x-divide;
+// a non-positive divisor is bad input.
+TEST(Plot, XDivideScalesTheAxisAndRefusesANonPositiveDivisor) {
+  const fs::path dir = fresh_dir("plot-x-divide");
+  fs::create_directories(dir);
+  std::ofstream(dir / "eval.csv") << "env_step,wall_s,return_mean,return_std\n0,0,1,0.5\n10000,3600,5,1\n20000,7200,9,1\n";
+  const std::vector<std::string> base = {"plot", "--runs", dir.string(), "--x", "wall_s", "--xlabel", "core-hours", "--out", (dir / "p.png").string()};
+  ASSERT_EQ(sb::test::run_binary(sb::test::with_args(base, {"--x-divide", "3600"})), 0);
+  const cv::Mat hours = cv::imread((dir / "p.png").string());
+  ASSERT_FALSE(hours.empty());
+  ASSERT_EQ(sb::test::run_binary(base), 0);  // the same curve over 0..7200: other tick labels
+  EXPECT_FALSE(cv::norm(hours, cv::imread((dir / "p.png").string()), cv::NORM_L1) == 0.0);
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited(sb::test::with_args(base, {"--x-divide", "0"}), &err), 2);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("--x-divide"), std::string::npos) << err;
+  fs::remove_all(dir);
 }

@@ -1,5 +1,6 @@
 // `sensorbench plot`: learning curves (eval.csv return_mean +- return_std) of one or more runs,
 // or any column of another CSV in each directory (e.g. bench-train's losses.csv).
+#include <cmath>
 #include <memory>
 
 #include "benchmarks/harness/usage_error.hpp"
@@ -14,17 +15,19 @@ namespace {
 
 struct PlotOptions {
   std::vector<std::string> runs, labels;
-  std::string out, title = "learning curve", column = "return_mean", file = "eval.csv", x = "env_step";
+  std::string out, title = "learning curve", column = "return_mean", file = "eval.csv", x = "env_step", xlabel;
+  double x_divide = 1.0;  // e.g. 3600: eval.csv's wall_s of a one-thread run in core-hours
   std::vector<double> hlines;
   std::vector<std::string> hline_labels;
 };
 
 void run_plot(const PlotOptions& o) {
   if (!o.labels.empty() && o.labels.size() != o.runs.size()) throw UsageError("--labels must name every --runs entry");
+  if (!(o.x_divide > 0.0) || !std::isfinite(o.x_divide)) throw UsageError("--x-divide must be a positive number");
   check_writable(o.out);
   Plot plot;
   plot.title = o.title;
-  plot.xlabel = o.x == "env_step" ? "env steps" : o.x;
+  plot.xlabel = !o.xlabel.empty() ? o.xlabel : o.x == "env_step" ? "env steps" : o.x;
   plot.ylabel = o.column;
   for (std::size_t k = 0; k < o.runs.size(); ++k) {
     const std::string file = (std::filesystem::path(o.runs[k]) / o.file).string();
@@ -42,7 +45,7 @@ void run_plot(const PlotOptions& o) {
     Series s;
     s.label = o.labels.empty() ? o.runs[k] : o.labels[k];
     for (std::size_t r = 1; r < rows.size(); ++r) {
-      s.x.push_back(std::stod(rows[r][xi]));
+      s.x.push_back(std::stod(rows[r][xi]) / o.x_divide);
       s.y.push_back(std::stod(rows[r][yi]));
       if (band) s.band.push_back(std::stod(rows[r][si]));
     }
@@ -73,6 +76,8 @@ void add_plot_command(CLI::App& app) {
   cmd->add_option("--column", o->column, "column to plot")->capture_default_str();
   cmd->add_option("--file", o->file, "CSV file inside each run directory")->capture_default_str();
   cmd->add_option("--x", o->x, "column for the x axis")->capture_default_str();
+  cmd->add_option("--x-divide", o->x_divide, "divide the x column by this (3600: wall_s in hours)")->capture_default_str();
+  cmd->add_option("--xlabel", o->xlabel, "x axis label (default: the column's name)");
   cmd->add_option("--hline", o->hlines, "dashed reference line(s) at these values");
   cmd->add_option("--hline-label", o->hline_labels, "labels of the reference lines");
   cmd->add_option("--title", o->title, "plot title")->capture_default_str();

@@ -1,0 +1,137 @@
+#!/usr/bin/env bash
+# The campaign of issue 18: the paper's comparison at 300k env steps, three seeds, as `matrix`
+# blocks under runs/main (what `sensorbench report --name main` reads), in this order, each block
+# first for seed 0, then for seeds 1-2:
+#   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1)
+#   b. cheetah from Hard (d5a60e-20): vmail-as, dadac-as, tpil, disentangail, bc (main figure)
+#   c. walker: a. again;  d. walker: b. again
+#   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
+#      `robustness` evaluations from the four hard views
+# Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
+# any session restarts the campaign with the same command (run it under nohup). One thread per
+# cell, --lanes cells at once, niced so builds and tests keep the machine usable.
+#
+# The binary is pinned to COMMIT: built once in a worktree (/work/pin/COMMIT; its presets are
+# that commit's too) and copied to /work/bin/sensorbench-COMMIT, so rebuilding this tree never
+# changes a running cell.
+#
+#   scripts/campaign.sh COMMIT [--lanes N] [--steps N] [--preset P] [--plan]
+#   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
+#
+# After each block the finished cells' small files go to results/runs/main (scripts/ship-runs.sh)
+# and their config.json and policy.pt to results/main/policies/<env>/<method>/<view>/seed<k>/.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+usage() { echo "usage: $0 COMMIT [--lanes N] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
+
+# The progress table: one row per cell directory under runs/main (and shipped ones), from status.json.
+progress() {
+  local out=results/main/progress.md tmp
+  mkdir -p results/main
+  tmp=$(mktemp "$out.XXXX")
+  {
+    echo "# Campaign progress (written by \`scripts/campaign.sh --progress\`, $(date -u +%Y-%m-%dT%H:%MZ))"
+    echo
+    echo "| cell | seeds done | env steps (per seed) | core-hours (one thread each) |"
+    echo "|---|---|---|---|"
+    python3 - <<'EOF'
+import json, os, glob, collections
+cells = collections.OrderedDict()
+for base in ("runs/main", "results/runs/main"):
+    for status in sorted(glob.glob(base + "/*/*/*/seed*/status.json")):
+        d = os.path.dirname(status)
+        env, method, view, seed = d.split("/")[-4:]
+        try:
+            s = json.load(open(status))
+        except Exception:
+            continue
+        key = (env, method, view)
+        cur = cells.setdefault(key, {})
+        # a live run directory wins over its shipped copy
+        if seed in cur and base == "results/runs/main":
+            continue
+        wall = s.get("wall_s")
+        if wall is None and os.path.exists(d + "/eval.csv"):
+            rows = open(d + "/eval.csv").read().split("\n")[1:]
+            rows = [r for r in rows if r]
+            wall = float(rows[-1].split(",")[1]) if rows else 0.0
+        cur[seed] = (s.get("state"), s.get("env_steps", 0), wall or 0.0)
+for (env, method, view), seeds in cells.items():
+    done = sorted(k for k, v in seeds.items() if v[0] == "finished")
+    steps = ", ".join(f"{k}: {v[1]}" for k, v in sorted(seeds.items()))
+    hours = sum(v[2] for v in seeds.values()) / 3600
+    print(f"| {env} {method} {view} | {len(done)} ({', '.join(done) or '-'}) | {steps} | {hours:.2f} |")
+EOF
+  } >"$tmp"
+  mv "$tmp" "$out"
+  cat "$out"
+}
+
+[[ ${1:-} == --progress ]] && { progress; exit 0; }
+commit=${1:-}; [[ -n $commit && $commit != -* ]] || usage
+shift
+lanes=2 steps=300000 preset=small plan=0
+while (($#)); do
+  case $1 in
+    --lanes) lanes=${2:?}; shift 2 ;;
+    --steps) steps=${2:?}; shift 2 ;;
+    --preset) preset=${2:?}; shift 2 ;;
+    --plan) plan=1; shift ;;
+    *) usage ;;
+  esac
+done
+[[ $lanes =~ ^[1-9][0-9]*$ && $steps =~ ^[1-9][0-9]*$ ]] || { echo "campaign: --lanes and --steps take positive integers" >&2; exit 2; }
+
+bin=/work/bin/sensorbench-$commit
+if [[ ! -x $bin ]]; then
+  git rev-parse --verify -q "$commit^{commit}" >/dev/null || { echo "campaign: '$commit' is not a commit of this repository" >&2; exit 2; }
+  pin=/work/pin/$commit
+  [[ -d $pin ]] || git worktree add --detach "$pin" "$commit"
+  SENSORBENCH_SKIP_BUILD=1 scripts/setup.sh  # the packages only
+  cmake -S "$pin" -B "$pin/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+  nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
+  mkdir -p /work/bin && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
+fi
+export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
+
+# One block: matrix over envs x methods x views, seeds 0..N-1 (finished cells are skipped).
+block() {
+  local envs=$1 methods=$2 views=$3 seeds=$4
+  local args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views"
+              --seeds "$seeds" --set "run.env_steps=$steps" --jobs "$lanes" --threads 1 --quiet)
+  if ((plan)); then "$bin" "${args[@]}" --plan; return; fi
+  echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
+  nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2
+  ship
+}
+
+# Finished cells: small files to results/runs/main, config and policy to results/main/policies.
+ship() {
+  local s d
+  for s in runs/main/*/*/*/seed*/status.json; do
+    [[ -f $s ]] && grep -q '"finished"' "$s" || continue
+    d=$(dirname "$s")
+    scripts/ship-runs.sh "$d" >/dev/null
+    local pol=results/main/policies/${d#runs/main/}
+    if [[ -f $d/policy.pt && ! -f $pol/policy.pt ]]; then
+      mkdir -p "$pol" && cp "$d/config.json" "$pol/config.json" && cp "$d/policy.pt" "$pol/policy.pt.tmp" && mv "$pol/policy.pt.tmp" "$pol/policy.pt"
+    fi
+  done
+  progress >/dev/null
+}
+
+hard=d5a60e-20
+for env in cheetah walker; do
+  for seeds in 1 3; do block "$env" sensor,vmail consistency "$seeds"; done
+  for seeds in 1 3; do block "$env" vmail-as,dadac-as,tpil,disentangail,bc "$hard" "$seeds"; done
+done
+block cheetah sensor,vmail-as d1a120e-30 1
+((plan)) && exit 0
+for m in sensor vmail-as; do
+  nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
+    echo "campaign: robustness of $m failed" >&2
+done
+nice -n 5 "$bin" report --name main --runs runs --out results/main
+echo "campaign: $(date -u +%FT%TZ) done" >&2
