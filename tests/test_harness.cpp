@@ -467,3 +467,27 @@ TEST(Plot, XDivideScalesTheAxisAndRefusesANonPositiveDivisor) {
   EXPECT_NE(err.find("--x-divide"), std::string::npos) << err;
   fs::remove_all(dir);
 }
+
+// `sensorbench mi` (paper Sec. 3.2): one row per agent view, the expert view itself among them
+// at gap 0; a parameter that is not d, a or e, and a value outside the sensor range, are bad input.
+TEST(Mi, WritesOneRowPerAgentViewAndRefusesBadParameters) {
+  const fs::path dir = fresh_dir("mi");
+  const std::vector<std::string> base = {"mi", "--env", "cheetah", "--episodes", "1", "--stride", "50", "--mine-steps", "5",
+                                         "--train-steps", "0", "--quiet", "--out", dir.string()};
+  ASSERT_EQ(sb::test::run_binary(sb::test::with_args(base, {"--vary", "d", "--values", "3", "6"})), 0);
+  const auto rows = read_csv(dir / "mi-cheetah-d.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"env", "vary", "value", "view", "view_gap", "mi_bits", "mi_bits_std", "mine_train_bits", "pairs",
+                                               "disentangail_return", "disentangail_env_steps"}));
+  EXPECT_EQ(rows[1][3], "d3a90e-45");
+  EXPECT_EQ(rows[1][4], "0.0000");
+  EXPECT_EQ(rows[2][3], "d6a90e-45");
+  EXPECT_EQ(rows[2][8], "22");  // 2 policies x 1 episode x 11 kept observations (501 at stride 50)
+  EXPECT_TRUE(fs::exists(dir / "mi-cheetah-d.png"));
+  for (const auto& bad : std::vector<std::vector<std::string>>{{"--vary", "x"}, {"--vary", "e", "--values", "10"}}) {
+    std::string err;
+    EXPECT_EQ(sb::test::run_binary_limited(sb::test::with_args(base, bad), &err), 2) << bad[1];
+    EXPECT_TRUE(one_line(err)) << err;
+  }
+  fs::remove_all(dir);
+}

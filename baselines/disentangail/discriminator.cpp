@@ -108,41 +108,6 @@ torch::Tensor InvariantDiscriminatorImpl::forward(const torch::Tensor& latents, 
   return x.squeeze(-1);
 }
 
-StatisticsNetImpl::StatisticsNetImpl(int frame_dims, const std::vector<int>& hidden) {
-  net = register_module("net", agents::nn::mlp(frame_dims + 1, hidden, 1, agents::nn::Act::kTanh));
-  agents::wm::glorot_init(*this);
-}
-
-// ---- MINE ----
-
-constexpr double kLn2 = 0.69314718055994530942;
-
-MiSamples mi_samples(const torch::Tensor& agent, const torch::Tensor& expert) {
-  const long na = agent.size(0), ne = expert.size(0);
-  const torch::Tensor labels = torch::cat({torch::zeros({na, 1}), torch::ones({ne, 1})});
-  const torch::Tensor shuffled = labels.index_select(0, torch::randperm(na + ne, torch::kLong));
-  const torch::Tensor z = torch::cat({agent, expert});
-  return {torch::cat({z, labels}, 1), torch::cat({z, shuffled}, 1)};
-}
-
-torch::Tensor dv_bound_bits(StatisticsNet& t, const MiSamples& s) {
-  const torch::Tensor tm = t->forward(s.marginal);
-  const torch::Tensor log_mean_exp = torch::logsumexp(tm, 0) - std::log(static_cast<double>(tm.size(0)));
-  return (t->forward(s.joint).mean() - log_mean_exp) / kLn2;
-}
-
-std::pair<torch::Tensor, torch::Tensor> mine_loss(StatisticsNet& t, const MiSamples& s, torch::Tensor& ema, double decay) {
-  const torch::Tensor tj = t->forward(s.joint).mean();
-  const torch::Tensor mean_exp = torch::exp(t->forward(s.marginal)).mean();
-  {
-    torch::NoGradGuard no_grad;
-    ema.mul_(decay).add_(mean_exp.detach() * (1.0 - decay));
-  }
-  const torch::Tensor loss = -(tj - mean_exp / ema.detach().squeeze()) / kLn2;
-  const torch::Tensor estimate = ((tj - torch::log(mean_exp)) / kLn2).detach();
-  return {loss, estimate};
-}
-
 // ---- the discriminator side ----
 
 namespace {

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "baselines/disentangail/mine.hpp"
+
 namespace sb::baselines::disentangail {
 
 struct DiscriminatorConfig {
@@ -68,28 +70,6 @@ struct InvariantDiscriminatorImpl : torch::nn::Module {
   std::vector<SpectralLinear> layers;
 };
 TORCH_MODULE(InvariantDiscriminator);
-
-// MINE statistics network T(z, y) on [per-frame latent || domain label].
-struct StatisticsNetImpl : torch::nn::Module {
-  StatisticsNetImpl(int frame_dims, const std::vector<int>& hidden);
-  torch::Tensor forward(const torch::Tensor& x) { return net->forward(x).squeeze(-1); }
-  torch::nn::Sequential net{nullptr};
-};
-TORCH_MODULE(StatisticsNet);
-
-// Joint and marginal samples for the MI between per-frame latents and their domain: the
-// joint pairs each latent with its own label (agent 0, expert 1), the marginal with a random
-// permutation of the labels. The two sets may have different sizes.
-struct MiSamples {
-  torch::Tensor joint, marginal;  // [Na + Ne, d + 1]
-};
-MiSamples mi_samples(const torch::Tensor& agent_latents, const torch::Tensor& expert_latents);
-// Donsker-Varadhan lower bound in bits: (E_joint T - log E_marginal e^T) / ln 2.
-torch::Tensor dv_bound_bits(StatisticsNet& t, const MiSamples& s);
-// MINE's bias-corrected training loss (Belghazi et al. 2018): the log of the marginal term is
-// replaced by E[e^T] / ema, ema an exponential moving average of E[e^T] (updated here, in
-// place, without gradient). Returns {loss to minimise, the DV estimate in bits}.
-std::pair<torch::Tensor, torch::Tensor> mine_loss(StatisticsNet& t, const MiSamples& s, torch::Tensor& ema, double decay);
 
 // uint8 frame stacks [B, S, H, W, 3] for one discriminator update.
 struct StackBatches {

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 
 #include "agents/dataset.hpp"
 #include "agents/runtime.hpp"
@@ -97,10 +98,54 @@ std::string dataset_cache_key(const DemoRequest& r) {
   return hex;
 }
 
-double record_dataset(const DemoRequest& r, const fs::path& out) {
-  const sim::Viewpoint view = sim::parse_viewpoint(r.view);
+namespace {
+
+// The request's policy: the expert (loaded, so that bad weights fail before anything is
+// written) or nullptr for uniform random motor actions.
+std::unique_ptr<agents::Learner> request_policy(const DemoRequest& r) {
   if (r.policy != "expert" && r.policy != "random") throw UsageError("unknown --policy '" + r.policy + "' (known: expert, random)");
   if (r.episodes < 1) throw UsageError("--episodes must be positive");
+  if (r.policy == "random") return nullptr;
+  return load_expert(r.env, r.expert.empty() ? default_expert(r.env) : r.expert);
+}
+
+// The request's episodes in `env` with `expert` (nullptr: random), the camera still.
+// on_step(k, obs, action, reward) sees every observation, the reset one first (with a zero
+// action and reward); returns each episode's return.
+using StepFn = std::function<void(int, const sim::Observation&, const sim::Action&, double)>;
+std::vector<double> roll_out(const DemoRequest& r, sim::Env& env, agents::Learner* expert, const StepFn& on_step) {
+  sim::Rng rng(r.seed ^ 0x4A4D0ull);
+  std::vector<double> returns;
+  for (int k = 0; k < r.episodes; ++k) {
+    sim::Observation obs = env.reset(episode_seed(r.seed, k));
+    if (expert) expert->begin_episode(obs, true);
+    on_step(k, obs, sim::Action{}, 0.0);
+    double ret = 0.0;
+    int steps = 0;
+    for (;;) {
+      sim::Action a;
+      if (expert) a = expert->act(obs, true);
+      else for (double& m : a.motor) m = rng.uniform(-1.0, 1.0);
+      a.sensor = {0.0, 0.0, 0.0};
+      const sim::Step s = env.step(a);
+      obs = s.obs;
+      ret += s.reward;
+      ++steps;
+      on_step(k, obs, a, s.reward);
+      if (s.terminated || s.truncated) break;
+    }
+    if (steps != env.max_agent_steps()) throw std::runtime_error("episode ended early (physics diverged)");
+    returns.push_back(ret);
+    if (!r.quiet) std::fprintf(stderr, "%s %s episode %d/%d: return %.1f\n", r.env.c_str(), r.policy.c_str(), k + 1, r.episodes, ret);
+  }
+  return returns;
+}
+
+}  // namespace
+
+double record_dataset(const DemoRequest& r, const fs::path& out) {
+  const sim::Viewpoint view = sim::parse_viewpoint(r.view);
+  const auto expert = request_policy(r);
   if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
   agents::set_compute_threads(1);
   const sim::EnvConfig ec = demo_env_config(r);
@@ -113,44 +158,38 @@ double record_dataset(const DemoRequest& r, const fs::path& out) {
   info.action_repeat = r.action_repeat;
   info.time_limit = env.time_limit();
   info.seed = r.seed;
-  std::unique_ptr<agents::Learner> expert;
-  if (r.policy == "expert") {
-    const fs::path weights = r.expert.empty() ? default_expert(r.env) : r.expert;
-    expert = load_expert(r.env, weights);
-    info.expert_hash = agents::file_fnv1a64(weights);
-  }
+  if (r.policy == "expert") info.expert_hash = agents::file_fnv1a64(r.expert.empty() ? default_expert(r.env) : r.expert);
   agents::DatasetWriter writer(out, info, r.episodes, env.max_agent_steps(), r.image_size, env.proprio_size());
-  sim::Rng rng(r.seed ^ 0x4A4D0ull);
-  double sum = 0.0;
-  for (int k = 0; k < r.episodes; ++k) {
-    agents::Episode ep;
-    sim::Observation obs = env.reset(episode_seed(r.seed, k));
-    if (expert) expert->begin_episode(obs, true);
-    auto record = [&](const sim::Observation& o, const sim::Action& a, double reward) {
-      ep.images.push_back(o.image);
-      ep.actions.push_back(a);
-      ep.rewards.push_back(static_cast<float>(reward));
-      ep.proprio.emplace_back(o.proprio.begin(), o.proprio.end());
-      ep.camera.push_back(o.camera);
-    };
-    record(obs, sim::Action{}, 0.0);
-    for (;;) {
-      sim::Action a;
-      if (expert) a = expert->act(obs, true);
-      else for (double& m : a.motor) m = rng.uniform(-1.0, 1.0);
-      a.sensor = {0.0, 0.0, 0.0};
-      const sim::Step s = env.step(a);
-      obs = s.obs;
-      record(obs, a, s.reward);
-      if (s.terminated || s.truncated) break;
-    }
-    if (static_cast<int>(ep.actions.size()) != env.max_agent_steps() + 1) throw std::runtime_error("episode ended early (physics diverged)");
-    sum += ep.episode_return();
-    if (!r.quiet) std::fprintf(stderr, "%s %s episode %d/%d: return %.1f\n", r.env.c_str(), r.policy.c_str(), k + 1, r.episodes, ep.episode_return());
-    writer.add(ep);
-  }
+  agents::Episode ep;
+  int current = 0;
+  const std::vector<double> returns = roll_out(r, env, expert.get(), [&](int k, const sim::Observation& o, const sim::Action& a, double reward) {
+    if (k != current) writer.add(ep), ep = agents::Episode{}, current = k;
+    ep.images.push_back(o.image);
+    ep.actions.push_back(a);
+    ep.rewards.push_back(static_cast<float>(reward));
+    ep.proprio.emplace_back(o.proprio.begin(), o.proprio.end());
+    ep.camera.push_back(o.camera);
+  });
+  writer.add(ep);
   writer.close();
+  double sum = 0.0;
+  for (double v : returns) sum += v;
   return sum / r.episodes;
+}
+
+std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest& r, const std::vector<sim::Viewpoint>& views, int stride) {
+  if (stride < 1) throw UsageError("--stride must be positive");
+  const auto expert = request_policy(r);
+  agents::set_compute_threads(1);
+  sim::Env env(demo_env_config(r));
+  std::vector<std::vector<sim::Image>> frames(views.size());
+  int t = 0, current = -1;
+  roll_out(r, env, expert.get(), [&](int k, const sim::Observation&, const sim::Action&, double) {
+    if (k != current) t = 0, current = k;
+    if (t++ % stride != 0) return;
+    for (std::size_t v = 0; v < views.size(); ++v) frames[v].push_back(env.render(views[v]));
+  });
+  return frames;
 }
 
 agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohmann::json& config, const std::string& demos, bool quiet) {

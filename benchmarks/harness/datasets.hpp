@@ -6,8 +6,11 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "agents/learner.hpp"
+#include "sim/image.hpp"
+#include "sim/viewpoint.hpp"
 
 namespace sb::bench {
 
@@ -36,6 +39,11 @@ std::string dataset_cache_key(const DemoRequest& request);
 
 // Records a dataset (agents/dataset.hpp schema) deterministically; returns the mean return.
 double record_dataset(const DemoRequest& request, const std::filesystem::path& out);
+
+// The states of the request's trajectories (its policy, the camera at request.view), every
+// `stride`-th observation of each episode, each rendered from every one of `views`: frames[v][i]
+// for all v show the same physics state (`sensorbench mi`).
+std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest& request, const std::vector<sim::Viewpoint>& views, int stride);
 
 std::filesystem::path data_dir();      // $SENSORBENCH_DATA or <source>/data
 std::filesystem::path experts_dir();   // <source>/results/experts

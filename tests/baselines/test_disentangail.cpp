@@ -96,6 +96,33 @@ TEST(DisentangailMine, EstimateIsNearZeroForIndependentAndPositiveForIdenticalVa
   EXPECT_LE(identical, 1.0 + 0.05) << "a binary label carries at most one bit";
 }
 
+// `sensorbench mi`'s estimator on image pairs: a bright square at one of 16 positions in a,
+// and in b the same position (b a function of a: I = H = 4 bits at most) or an independent
+// one (I = 0). The held-out estimate separates the two and respects the bound.
+TEST(DisentangailMine, PairedImageEstimateSeparatesMatchedFromIndependentPairs) {
+  torch::manual_seed(5);
+  const long n = 1200;
+  auto squares = [&](const torch::Tensor& pos) {
+    torch::Tensor img = torch::zeros({n, 32, 32, 3}, torch::kUInt8);
+    for (long i = 0; i < n; ++i) {
+      const long p = pos[i].item<long>(), r = (p / 4) * 8, c = (p % 4) * 8;
+      img[i].slice(0, r, r + 8).slice(1, c, c + 8).fill_(255);
+    }
+    return img;
+  };
+  const torch::Tensor pa = torch::randint(16, {n}, torch::kLong), pb = torch::randint(16, {n}, torch::kLong);
+  PairedMiOptions o;
+  o.steps = 400;
+  o.lr = 1e-3;
+  const PairedMiEstimate matched = estimate_paired_mi(squares(pa), squares(pa), o);
+  const PairedMiEstimate independent = estimate_paired_mi(squares(pa), squares(pb), o);
+  EXPECT_EQ(matched.pairs, n);
+  EXPECT_GT(matched.bits, 2.0) << matched.bits;
+  EXPECT_LE(matched.bits, 4.0 + 0.2) << "16 equally likely positions carry at most 4 bits";
+  EXPECT_LT(std::abs(independent.bits), 0.3) << independent.bits;
+  EXPECT_THROW(estimate_paired_mi(squares(pa), squares(pa).slice(0, 0, 10), o), std::invalid_argument);
+}
+
 TEST(DisentangailNets, ShapesThroughPreprocessorAndDiscriminator) {
   torch::manual_seed(3);
   DiscriminatorConfig c;  // the paper's sizes at 64x64
