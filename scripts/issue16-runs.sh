@@ -9,10 +9,10 @@
 #                runs/calibration/<env>/<method>/d3a90e-45/seed0 (what `report --name calibration` reads)
 # Resumable: rerun the same lane after a kill; each run goes on from its newest checkpoint and a
 # finished run is skipped.
-#   scripts/issue16-runs.sh COMMIT LANE
+#   scripts/issue16-runs.sh COMMIT LANE [SETTING]     (SETTING: only the run of that name, e.g. depth16)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-commit=${1:?usage: $0 COMMIT LANE} lane=${2:?usage: $0 COMMIT LANE}
+commit=${1:?usage: $0 COMMIT LANE [SETTING]} lane=${2:?usage: $0 COMMIT LANE [SETTING]} only=${3:-}
 bin=/work/bin/sensorbench-$commit
 [[ -x $bin ]] || { echo "issue16-runs: no pinned binary $bin" >&2; exit 2; }
 export OMP_WAIT_POLICY=PASSIVE
@@ -36,12 +36,14 @@ case $lane in
   drq-screen) d=runs/drq-screen/cheetah/drq
               runs=("$d/small|drq|cheetah|40000|"
                     "$d/te4b128|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128"
-                    "$d/te4b128lr3|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128 --set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4") ;;
+                    "$d/te4b128lr3|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128 --set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4"
+                    "$d/te4b64|drq|cheetah|40000|--set run.train_every=4") ;;
   *) echo "issue16-runs: unknown lane '$lane' (preset, calibration, drq-screen)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"
   dir=$base/d3a90e-45/seed0
+  [[ -z $only || $(basename "$base") == "$only" ]] || continue
   if [[ -f $dir/status.json ]] && grep -q '"finished"' "$dir/status.json"; then continue; fi
   resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
   mkdir -p "$(dirname "$dir")"

@@ -3,7 +3,8 @@
 # status.json, eval.csv, eval_episodes.csv, camera.csv, train.csv) from the run tree into
 # results/runs/, keeping the layout, so that every report in results/ regenerates from the
 # repository alone: run directories under runs/ (checkpoints, replay) do not outlive a session
-# here. Unfinished runs are skipped with a line saying so.
+# here. camera.csv keeps only its last evaluation (what the report's camera figure reads; the
+# whole file grows by ~60 KB per 10k env steps). Unfinished runs are skipped with a line saying so.
 #   scripts/ship-runs.sh RUN_DIR...        e.g. runs/calibration/cheetah/drq/d3a90e-45/seed0
 # A RUN_DIR must lie under runs/; it lands at results/runs/<the same path below runs/>.
 set -euo pipefail
@@ -18,9 +19,13 @@ for run in "$@"; do
   dest=results/runs/$rel
   tmp=$dest.tmp.$$
   rm -rf "$tmp"; mkdir -p "$tmp"
-  for f in config.json status.json eval.csv eval_episodes.csv camera.csv train.csv variant.json; do
+  for f in config.json status.json eval.csv eval_episodes.csv train.csv variant.json; do
     [[ -f $run/$f ]] && cp "$run/$f" "$tmp/$f"
   done
+  if [[ -f $run/camera.csv ]]; then
+    last=$(tail -n 1 "$run/camera.csv" | cut -d, -f1)
+    awk -F, -v last="$last" 'NR == 1 || $1 == last' "$run/camera.csv" >"$tmp/camera.csv"
+  fi
   rm -rf "$dest"; mv "$tmp" "$dest"
   echo "ship-runs: $run -> $dest"
 done

@@ -382,7 +382,7 @@ TEST(Version, PrintsTheBuildCommitAndLibraries) {
   EXPECT_EQ(commit, sb::bench::git_commit());  // the harness library of this test binary is built from the same tree
 }
 
-// screen-table: one row per run under --runs, with the keys it changes from the baseline's config.
+// screen-table: one row per run under --runs (or below each entry), with the keys it changes from the baseline's config.
 TEST(CameraStudy, ScreenTableNamesEachRunsChangesFromTheBaseline) {
   const fs::path runs = fresh_dir("screen"), out = runs / "screen.csv";
   const std::vector<std::string> base = {"train", "--method", "trivial", "--env", "cheetah", "--preset", "smoke", "--quiet", "--steps", "200"};
@@ -401,7 +401,19 @@ TEST(CameraStudy, ScreenTableNamesEachRunsChangesFromTheBaseline) {
   EXPECT_EQ(rows[2][0], "wide");
   EXPECT_EQ(rows[2][1], "agent.scale=2 sim.sensor_scale.0=0.1");
   EXPECT_EQ(rows[2][3], "200");
+  EXPECT_EQ(rows[0].back(), "wall_s");
+  EXPECT_GT(std::stod(rows[2].back()), 0.0);
   EXPECT_EQ(run_binary({"screen-table", "--runs", runs.string(), "--baseline", "nope", "--out", out.string()}), 2);
+  // A lane's layout, <setting>/<view>/seed0: the row is named by the setting.
+  const fs::path nested = fresh_dir("screen-nested");
+  ASSERT_EQ(run_binary(with({"--out", (nested / "plain" / "d3a90e-45" / "seed0").string()})), 0);
+  ASSERT_EQ(run_binary(with({"--out", (nested / "wide" / "d3a90e-45" / "seed0").string(), "--set", "agent.scale=2"})), 0);
+  ASSERT_EQ(run_binary({"screen-table", "--runs", nested.string(), "--baseline", "plain", "--out", out.string()}), 0);
+  const auto nested_rows = read_csv(out);
+  ASSERT_EQ(nested_rows.size(), 3u);
+  EXPECT_EQ(nested_rows[2][0], "wide");
+  EXPECT_EQ(nested_rows[2][1], "agent.scale=2");
+  fs::remove_all(nested);
   fs::remove_all(runs);
 }
 

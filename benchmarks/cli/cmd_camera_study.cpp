@@ -154,20 +154,34 @@ std::string last_value(const fs::path& file, const std::string& column) {
 }
 
 // screen.csv: one row per run directory under --runs (each a `train --out` of a screen), its
-// last evaluation, and what its resolved config changes from the baseline run's (key=value,
+// last evaluation (and its wall_s: on one thread, the run's core-seconds), and what its resolved config changes from the baseline run's (key=value,
 // space-separated), so that the table says what each variant was without anyone typing it.
 // (No commit column: runs made before 1e1a087 recorded the source tree's HEAD at their start,
 // not their binary's; results/README.md names the binaries.)
+// The run an entry of --runs names: the entry itself, or the first run directory below it (a
+// lane's <setting>/<view>/seed0 layout); empty when there is none.
+fs::path run_of(const fs::path& entry) {
+  if (fs::exists(entry / "config.json")) return entry;
+  if (!fs::is_directory(entry)) return {};
+  std::vector<fs::path> found;
+  for (const auto& e : fs::recursive_directory_iterator(entry))
+    if (e.is_directory() && fs::exists(e.path() / "config.json")) found.push_back(e.path());
+  std::sort(found.begin(), found.end());
+  return found.empty() ? fs::path() : found.front();
+}
+
 void write_screen_table(const fs::path& runs, const std::string& baseline, const fs::path& out) {
-  const fs::path base_dir = runs / baseline;
-  if (!fs::exists(base_dir / "config.json")) throw UsageError("no baseline run '" + base_dir.string() + "' (a directory with config.json)");
+  const fs::path base_dir = run_of(runs / baseline);
+  if (base_dir.empty()) throw UsageError("no baseline run '" + (runs / baseline).string() + "' (a directory with config.json, or one below it)");
   const json base = read_json_file(base_dir / "config.json").at("resolved");
-  std::vector<fs::path> dirs;
-  for (const auto& e : fs::directory_iterator(runs))
-    if (e.is_directory() && fs::exists(e.path() / "config.json") && fs::exists(e.path() / "eval.csv")) dirs.push_back(e.path());
+  std::vector<std::pair<std::string, fs::path>> dirs;  // (name under --runs, run directory)
+  for (const auto& e : fs::directory_iterator(runs)) {
+    const fs::path run = e.is_directory() ? run_of(e.path()) : fs::path();
+    if (!run.empty() && fs::exists(run / "eval.csv")) dirs.emplace_back(e.path().filename().string(), run);
+  }
   std::sort(dirs.begin(), dirs.end());
-  std::string csv = "run,changes,state,env_steps,return_mean,return_std,final_d,final_a,final_e,view_error_start,view_error_final,error_ratio,d_expert,d_imagined\n";
-  for (const auto& d : dirs) {
+  std::string csv = "run,changes,state,env_steps,return_mean,return_std,final_d,final_a,final_e,view_error_start,view_error_final,error_ratio,d_expert,d_imagined,wall_s\n";
+  for (const auto& [name, d] : dirs) {
     const json cfg = read_json_file(d / "config.json").at("resolved");
     std::string changes;
     // A key added to the code after the baseline ran is absent from its config; at its default
@@ -187,9 +201,9 @@ void write_screen_table(const fs::path& runs, const std::string& baseline, const
     const fs::path eval = d / "eval.csv";
     const std::string start = last_value(eval, "view_error_start"), final = last_value(eval, "view_error_final");
     const std::string ratio = !start.empty() && !final.empty() && std::stod(start) > 0 ? fmt(std::stod(final) / std::stod(start)) : "";
-    csv += d.filename().string() + "," + (changes.empty() ? "(baseline)" : changes) + "," + status.value("state", std::string("unknown")) + "," + last_value(eval, "env_step") + "," + last_value(eval, "return_mean") + "," +
+    csv += name + "," + (changes.empty() ? "(baseline)" : changes) + "," + status.value("state", std::string("unknown")) + "," + last_value(eval, "env_step") + "," + last_value(eval, "return_mean") + "," +
            last_value(eval, "return_std") + "," + last_value(eval, "camera_d") + "," + last_value(eval, "camera_a") + "," + last_value(eval, "camera_e") +
-           "," + start + "," + final + "," + ratio + "," + last_value(d / "train.csv", "d_expert") + "," + last_value(d / "train.csv", "d_imagined") + "\n";
+           "," + start + "," + final + "," + ratio + "," + last_value(d / "train.csv", "d_expert") + "," + last_value(d / "train.csv", "d_imagined") + "," + last_value(eval, "wall_s") + "\n";
   }
   write_file_atomic(out, csv);
   std::printf("wrote %s (%zu runs)\n", out.c_str(), dirs.size());
