@@ -37,6 +37,7 @@ case $lane in
               runs=("$d/small|drq|cheetah|40000|"
                     "$d/te4b128|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128"
                     "$d/te4b128lr3|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128 --set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4"
+                    "$d/lr3|drq|cheetah|40000|--set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4"
                     "$d/te4b64|drq|cheetah|40000|--set run.train_every=4") ;;
   *) echo "issue16-runs: unknown lane '$lane' (preset, calibration, drq-screen)" >&2; exit 2 ;;
 esac
