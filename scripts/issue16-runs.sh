@@ -3,6 +3,7 @@
 # at a time per lane (two lanes fill the two cores). Each run is `sensorbench train ... --resume`
 # with a pinned binary (/work/bin/sensorbench-COMMIT, a copy of build/sensorbench at COMMIT):
 #   drq-screen   item 3, the pixel SAC core toward DrQ's settings (40k env steps each)
+#   dadac-screen item 3, DA-DAC (fixed camera) at the settings drq-screen found, as far as a session allows
 #   preset       item 4, dreamer on cheetah at several budgets, under
 #                runs/preset-screen/<env>/dreamer/<setting>/d3a90e-45/seed0
 #   calibration  items 3 and 5, the controls and the fixed baselines at the `small` preset, under
@@ -38,8 +39,15 @@ case $lane in
                     "$d/te4b128|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128"
                     "$d/te4b128lr3|drq|cheetah|40000|--set run.train_every=4 --set agent.batch_size=128 --set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4"
                     "$d/lr3|drq|cheetah|40000|--set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4"
-                    "$d/te4b64|drq|cheetah|40000|--set run.train_every=4") ;;
-  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration, drq-screen)" >&2; exit 2 ;;
+                    "$d/te4b64|drq|cheetah|40000|--set run.train_every=4"
+                    "$d/te8b128lr3|drq|cheetah|40000|--set agent.batch_size=128 --set agent.actor_lr=3e-4 --set agent.critic_lr=3e-4") ;;
+  # The same settings on DA-DAC (fixed camera), whose update costs about 2.5x drq's (its D and
+  # expert batch): te4b128lr3 is about 3.5 core-hours per 100k, te8b128lr3 about half that.
+  dadac-screen) a=runs/dadac-screen/cheetah/dadac
+                runs=("$a/small|dadac|cheetah|40000|"
+                      "$a/te8b128lr3|dadac|cheetah|40000|--set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4"
+                      "$a/te4b128lr3|dadac|cheetah|40000|--set run.train_every=4 --set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4") ;;
+  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration, drq-screen, dadac-screen)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"
