@@ -24,6 +24,7 @@
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/harness/run_loop.hpp"
 #include "benchmarks/harness/usage_error.hpp"
+#include "benchmarks/harness/user_input.hpp"
 #include "benchmarks/report/plot.hpp"
 #include "benchmarks/report/report.hpp"
 
@@ -86,7 +87,7 @@ std::pair<double, long> short_run_return(const MiOptions& o, const std::string& 
 }
 
 void run_mi(const MiOptions& o) {
-  if (o.env != "walker" && o.env != "cheetah") throw UsageError("unknown --env '" + o.env + "' (known: walker, cheetah)");
+  checked_env(o.env);
   if (o.vary != "d" && o.vary != "a" && o.vary != "e") throw UsageError("--vary must be d, a or e (got '" + o.vary + "')");
   if (o.episodes < 1 || o.stride < 1 || o.mine_steps < 1 || o.batch < 2 || o.train_steps < 0 || o.threads < 1)
     throw UsageError("--episodes, --stride, --mine-steps and --threads must be positive, --batch at least 2, --train-steps not negative");
