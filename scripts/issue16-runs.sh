@@ -6,8 +6,9 @@
 #   dadac-screen item 3, DA-DAC (fixed camera) at the settings drq-screen found, as far as a session allows
 #   preset       item 4, dreamer on cheetah at several budgets, under
 #                runs/preset-screen/<env>/dreamer/<setting>/d3a90e-45/seed0
-#   calibration  items 3 and 5, the controls and the fixed baselines at the `small` preset, under
-#                runs/calibration/<env>/<method>/d3a90e-45/seed0 (what `report --name calibration` reads)
+#   calibration-a, calibration-b  item 5, the controls and the fixed baselines at the `small` preset,
+#                under runs/calibration/<env>/<method>/d3a90e-45/seed0 (what `report --name calibration`
+#                reads); seed-calibration copies the preset screen's depth16 run in as the start of one
 # Resumable: rerun the same lane after a kill; each run goes on from its newest checkpoint and a
 # finished run is skipped.
 #   scripts/issue16-runs.sh COMMIT LANE [SETTING]     (SETTING: only the run of that name, e.g. depth16)
@@ -25,12 +26,27 @@ case $lane in
           runs=("$s/upd200|dreamer|cheetah|100000|--set run.updates_per_train=200"
                 "$s/depth16|dreamer|cheetah|100000|--set agent.world_model.depth=16"
                 "$s/b16l50|dreamer|cheetah|100000|--set agent.batch_size=16 --set agent.seq_len=50 --set run.updates_per_train=100") ;;
-  # The controls and the fixed baselines at the `small` preset; dreamer's `small` run is also
-  # the preset screen's `small` point (copied there by ship-runs).
-  calibration) c=runs/calibration/cheetah
-               runs=("$c/dreamer|dreamer|cheetah|100000|"
-                     "$c/tpil|tpil|cheetah|100000|"
-                     "$c/drq|drq|cheetah|100000|") ;;
+  # Item 5: the controls and the fixed baselines at the `small` preset (conv depth 16 for the
+  # model-based family, batch 128 and lr 3e-4 for the pixel SAC core), in two lanes of about equal
+  # cost. The cheetah dreamer run goes on from the preset screen's depth16 run (100k, the same
+  # resolved config), copied in by `scripts/issue16-runs.sh COMMIT seed-calibration` before the
+  # lanes start. (The drq screen's runs cannot be extended: the SAC replay's capacity is the run's
+  # env steps, and a resume refuses a replay saved with another.)
+  calibration-a) c=runs/calibration
+                 runs=("$c/cheetah/dreamer|dreamer|cheetah|300000|"
+                       "$c/cheetah/dadac|dadac|cheetah|100000|"
+                       "$c/cheetah/vmail|vmail|cheetah|100000|"
+                       "$c/walker/dreamer|dreamer|walker|300000|") ;;
+  calibration-b) c=runs/calibration
+                 runs=("$c/cheetah/drq|drq|cheetah|100000|"
+                       "$c/cheetah/tpil|tpil|cheetah|100000|"
+                       "$c/walker/drq|drq|walker|100000|"
+                       "$c/cheetah/disentangail|disentangail|cheetah|100000|") ;;
+  # Copies the preset screen's depth16 run in as the start of cheetah dreamer (once; a copy already there stays).
+  seed-calibration)
+    seed() { [[ -e $2 ]] || { mkdir -p "$(dirname "$2")" && cp -a "$1" "$2.tmp" && mv "$2.tmp" "$2"; }; }
+    seed runs/preset-screen/cheetah/dreamer/depth16/d3a90e-45 runs/calibration/cheetah/dreamer/d3a90e-45
+    exit 0 ;;
   # DrQ's settings, as far as the budget allows, at 40k env steps (DrQ-v2: 73 there, 9.7 at 20k):
   # small replays 64 x 1/8 = 8 samples per env step; DrQ-v2 256 x 1/4 = 64; DrQ (v1, SAC) used lr 1e-3.
 # (Edit this file by rename, e.g. sed -i: a lane's bash reads it while it runs.)
@@ -47,13 +63,15 @@ case $lane in
                 runs=("$a/small|dadac|cheetah|40000|"
                       "$a/te8b128lr3|dadac|cheetah|40000|--set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4"
                       "$a/te4b128lr3|dadac|cheetah|40000|--set run.train_every=4 --set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4") ;;
-  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration, drq-screen, dadac-screen)" >&2; exit 2 ;;
+  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"
   dir=$base/d3a90e-45/seed0
   [[ -z $only || $(basename "$base") == "$only" ]] || continue
-  if [[ -f $dir/status.json ]] && grep -q '"finished"' "$dir/status.json"; then continue; fi
+  # Skipped when finished at (or past) its env steps; a finished shorter run goes on (--resume).
+  if [[ -f $dir/status.json ]] && grep -q '"finished"' "$dir/status.json" \
+     && (( $(grep -o '"env_steps": *[0-9]*' "$dir/status.json" | head -1 | grep -o '[0-9]*$') >= steps )); then continue; fi
   resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
   mkdir -p "$(dirname "$dir")"
   # shellcheck disable=SC2086  # $sets is a list of --set arguments

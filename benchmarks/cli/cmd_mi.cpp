@@ -72,15 +72,7 @@ std::pair<double, long> short_run_return(const MiOptions& o, const std::string& 
                                      {"run.env_steps=" + std::to_string(o.train_steps), "run.threads=" + std::to_string(o.threads)});
   const fs::path dir = fs::path(o.runs) / "mi" / o.env / "disentangail" / view / ("seed" + std::to_string(o.seed));
   const bool finished = fs::exists(dir / "status.json") && read_json_file(dir / "status.json").value("state", "") == "finished";
-  if (!finished) {
-    RunRequest req;
-    req.config = config;
-    req.dir = dir;
-    req.resume = fs::exists(dir / "config.json");
-    req.quiet = o.quiet;
-    req.data = prepare_datasets(method, config, "", o.quiet);
-    run_training(req);
-  }
+  if (!finished) train_or_resume(config, dir, o.quiet);
   const json status = read_json_file(dir / "status.json");
   if (!status.contains("final_return") || status["final_return"].is_null()) throw UsageError("'" + dir.string() + "' has no final return");
   return {status["final_return"].get<double>(), status.value("env_steps", 0L)};

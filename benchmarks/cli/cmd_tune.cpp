@@ -118,14 +118,8 @@ void run_tune(const TuneOptions& o) {
     t.dir = study / trial_name(config);
     t.cached = finished(t.dir, env_steps);
     if (!t.cached) {
-      RunRequest req;
-      req.config = config;
-      req.dir = t.dir;
-      req.resume = fs::exists(t.dir / "config.json");
-      req.quiet = !o.verbose;
       try {
-        req.data = prepare_datasets(method, config, "", req.quiet);
-        run_training(req);
+        train_or_resume(config, t.dir, !o.verbose);
       } catch (const UsageError&) {
         throw;
       } catch (const std::exception& e) {

@@ -192,6 +192,16 @@ std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest&
   return frames;
 }
 
+void train_or_resume(const nlohmann::json& config, const std::filesystem::path& dir, bool quiet) {
+  RunRequest req;
+  req.config = config;
+  req.dir = dir;
+  req.resume = std::filesystem::exists(dir / "config.json");
+  req.quiet = quiet;
+  req.data = prepare_datasets(find_method(config.at("method")), config, "", quiet);
+  run_training(req);
+}
+
 agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohmann::json& config, const std::string& demos, bool quiet) {
   agents::DataPaths paths;
   const std::string env = config.at("env"), view = config.at("view");

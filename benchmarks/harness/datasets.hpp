@@ -53,4 +53,9 @@ std::filesystem::path default_expert(const std::string& env);
 // under data/, built when missing or stale.
 agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohmann::json& config, const std::string& demos, bool quiet);
 
+// Trains the resolved `config` into `dir` with the cached datasets its method needs, going on
+// from dir's newest checkpoint when dir already holds a run (matrix cells, tune trials and mi's
+// short runs are restarted unattended; `train` asks for --resume instead).
+void train_or_resume(const nlohmann::json& config, const std::filesystem::path& dir, bool quiet);
+
 }  // namespace sb::bench

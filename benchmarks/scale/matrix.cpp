@@ -239,20 +239,13 @@ int run_cell(const MatrixSpec& spec, const Cell& cell, int threads, bool quiet) 
   if (state_from_files(spec, cell) == CellState::kDone) return 0;
 
   const json config = cell_config(spec, cell, threads);
-  const agents::MethodInfo& method = find_method(cell.method);
   if (cell.variant >= 0) {
     const Variant v = cell_variant(spec, cell);
     fs::create_directories(cell.dir);
     write_json_file(cell.dir / "variant.json", {{"label", v.label}, {"sets", v.sets}, {"order", cell.variant}});
   }
   try {
-    RunRequest req;
-    req.config = config;
-    req.dir = cell.dir;
-    req.resume = fs::exists(cell.dir / "config.json");
-    req.quiet = quiet;
-    req.data = prepare_datasets(method, config, "", quiet);
-    run_training(req);
+    train_or_resume(config, cell.dir, quiet);
     return 0;
   } catch (const std::exception& e) {
     std::string why = e.what();
