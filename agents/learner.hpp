@@ -3,6 +3,7 @@
 // evaluates with deterministic actions and checkpoints through save()/load().
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -15,6 +16,8 @@
 #include "sim/env.hpp"
 
 namespace sb::agents {
+
+struct Episode;  // agents/dataset.hpp
 
 // What a method needs from the environment it acts in.
 struct EnvNeeds {
@@ -98,6 +101,20 @@ class Learner {
   // phase's `*_ms` scalar with `_flops` instead (e.g. world_model_flops); empty if unknown.
   // Convention: a trained pass costs 3x its forward (backward = 2x forward).
   virtual Scalars update_flops() const { return {}; }
+  // Diagnostics (`sensorbench view-probe`): what the learner's discriminator makes of a recorded
+  // episode (images and actions, agents/dataset.hpp): entry t is D's output in (0, 1), averaged
+  // over its ensemble, for the pair of step t and the action after it. Empty for a learner
+  // without a discriminator on its own latent states.
+  virtual std::vector<double> discriminator_scores(const Episode&) { return {}; }
+  // The same for states the learner's model imagines: from the posterior at every `stride`-th
+  // step t of the episode, camera_moves.size() prior steps, step k with the episode's motor
+  // action and camera action camera_moves[k]; one value per start, D of the last imagined state
+  // with the episode's next motor action and a still camera (what the real pair of step
+  // t + camera_moves.size() would be, had the camera moved so).
+  virtual std::vector<double> imagined_discriminator_scores(const Episode&, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
+    (void)camera_moves, (void)stride;
+    return {};
+  }
 };
 
 // A registered method: its name, its defaults and its factory.

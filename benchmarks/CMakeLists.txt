@@ -11,7 +11,7 @@ add_library(sb_bench STATIC
   report/calibration.cpp report/plot.cpp report/statistics.cpp report/report.cpp report/report_extra.cpp
   cli/cmd_bench_env.cpp cli/cmd_bench_train.cpp cli/cmd_demos.cpp cli/cmd_eval.cpp cli/cmd_plot.cpp cli/cmd_render.cpp cli/cmd_train.cpp
   cli/cmd_views.cpp cli/cmd_matrix.cpp cli/cmd_report.cpp cli/cmd_slurm.cpp cli/cmd_robustness.cpp cli/cmd_camera_study.cpp
-  cli/cmd_ablation.cpp cli/cmd_tune.cpp cli/cmd_mi.cpp)
+  cli/cmd_ablation.cpp cli/cmd_tune.cpp cli/cmd_mi.cpp cli/cmd_view_probe.cpp)
 target_include_directories(sb_bench PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(sb_bench PRIVATE SB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The commit the binary is built from (generated/build_info.hpp, refreshed at every build).

@@ -470,6 +470,53 @@ TEST(Plot, XDivideScalesTheAxisAndRefusesANonPositiveDivisor) {
 
 // `sensorbench mi` (paper Sec. 3.2): one row per agent view, the expert view itself among them
 // at gap 0; a parameter that is not d, a or e, and a value outside the sensor range, are bad input.
+// view-probe: one row per view with D's scores of the same expert states, from a trained run's
+// newest checkpoint; bad parameters, a run without a checkpoint and a method without a
+// discriminator exit 2 with one line.
+TEST(ViewProbe, ScoresTheSameStatesFromEachViewAndRefusesBadInput) {
+  const fs::path dir = fresh_dir("view-probe");
+  const fs::path run = dir / "sensor";
+  ASSERT_EQ(sb::test::run_binary({"train", "--method", "sensor", "--env", "cheetah", "--preset", "smoke", "--quiet", "--out", run.string()}), 0);
+  const std::vector<std::string> base = {"view-probe", "--run", run.string(), "--episodes", "1", "--quiet", "--out", (dir / "probe").string()};
+  ASSERT_EQ(sb::test::run_binary(sb::test::with_args(base, {"--vary", "a", "--values", "60", "90"})), 0);
+  const auto rows = read_csv(dir / "probe" / "view-probe-a-expert.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"env", "method", "checkpoint_env_steps", "policy", "vary", "value", "view", "view_error", "episodes",
+                                               "pairs", "d_mean", "d_std", "logit_mean", "imagine_steps", "real_d_at_end",
+                                               "imagined_d_from_expert", "expert_real_d_at_end", "imagined_d_to_expert"}));
+  EXPECT_EQ(rows[1][6], "d3a60e-45");
+  EXPECT_EQ(rows[2][6], "d3a90e-45");
+  EXPECT_EQ(rows[2][7], "0.0000");
+  EXPECT_EQ(rows[1][2], "400");
+  EXPECT_EQ(rows[1][9], "50");  // one 100-step episode at action repeat 2: 50 pairs
+  const double d60 = std::stod(rows[1][10]), d90 = std::stod(rows[2][10]);
+  EXPECT_GT(d60, 0.0);
+  EXPECT_LT(d60, 1.0);
+  EXPECT_NE(d60, d90);  // the same states from another camera score differently
+  EXPECT_EQ(rows[1][13], "30");  // 30 degrees of azimuth at 1 degree per full-speed step
+  EXPECT_EQ(rows[2][13], "0");
+  for (int c : {14, 15, 16, 17}) EXPECT_GT(std::stod(rows[1][c]), 0.0) << c;
+  EXPECT_TRUE(fs::exists(dir / "probe" / "view-probe-a-expert.png"));
+  const fs::path dreamer = dir / "dreamer";
+  ASSERT_EQ(sb::test::run_binary({"train", "--method", "dreamer", "--env", "cheetah", "--preset", "smoke", "--steps", "200", "--quiet", "--out", dreamer.string()}), 0);
+  fs::create_directories(dir / "empty");
+  fs::copy_file(run / "config.json", dir / "empty" / "config.json");
+  for (const auto& bad : std::vector<std::vector<std::string>>{{"--vary", "x"},
+                                                               {"--vary", "d", "--values", "11"},
+                                                               {"--policy", "agent"},
+                                                               {"--episodes", "0"}}) {
+    std::string err;
+    EXPECT_EQ(sb::test::run_binary_limited(sb::test::with_args(base, bad), &err), 2) << bad[1];
+    EXPECT_TRUE(one_line(err)) << err;
+  }
+  for (const fs::path& other : {dir / "empty", dreamer, dir / "missing"}) {
+    std::string err;
+    EXPECT_EQ(sb::test::run_binary_limited({"view-probe", "--run", other.string(), "--episodes", "1", "--values", "3", "--quiet"}, &err), 2) << other;
+    EXPECT_TRUE(one_line(err)) << err;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Mi, WritesOneRowPerAgentViewAndRefusesBadParameters) {
   const fs::path dir = fresh_dir("mi");
   const std::vector<std::string> base = {"mi", "--env", "cheetah", "--episodes", "1", "--stride", "50", "--mine-steps", "5",

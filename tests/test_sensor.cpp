@@ -406,6 +406,45 @@ TEST(SensorAgent, DreamerRewardHeadLearnsTheEnvRewardWithoutADiscriminator) {
   EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
 }
 
+// discriminator_scores (what `view-probe` reads): one D output in (0, 1) per step pair of a
+// recorded episode, and after D has trained on bright expert and dark agent episodes it scores
+// a bright episode above a dark one, further apart than an untrained D does. sensor-decoupled
+// scores through its two RSSMs; dreamer has no discriminator and scores nothing.
+TEST(SensorAgent, DiscriminatorScoresOfRecordedEpisodesFollowWhatDLearned) {
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) {
+      EXPECT_GT(x, 0.0);
+      EXPECT_LT(x, 1.0);
+      s += x;
+    }
+    return s / static_cast<double>(v.size());
+  };
+  agents::LearnerContext ctx = smoke_context("sensor");
+  ctx.config["prefill"] = 0;
+  ctx.config["disc_lr"] = 1e-3;
+  ctx.config["gp_weight"] = 0.0;
+  ctx.config["disc_negatives"] = "replay";  // D on the agent's real (dark) pairs, as the probe scores real pairs
+  torch::manual_seed(7);
+  const auto trained = agents::sensor_score_separation(ctx, 80, 12);
+  ASSERT_EQ(trained.expert_like.size(), 11u);
+  ASSERT_EQ(trained.agent_like.size(), 11u);
+  const double gap = mean(trained.expert_like) - mean(trained.agent_like);
+  EXPECT_GT(gap, 0.1);
+  torch::manual_seed(7);
+  const auto untrained = agents::sensor_score_separation(ctx, 0, 12);
+  EXPECT_LT(std::abs(mean(untrained.expert_like) - mean(untrained.agent_like)), gap / 2);
+  // Imagination with the camera still and no prior step is the posterior itself: the real scores.
+  ASSERT_EQ(trained.imagined_still.size(), 11u);
+  for (std::size_t t = 0; t < 11; ++t) EXPECT_NEAR(trained.imagined_still[t], trained.real_again[t], 1e-5) << t;
+  ASSERT_EQ(trained.imagined_moved.size(), 4u);  // starts 0, 2, 4, 6: three prior steps and the next action fit in 12 steps
+  mean(trained.imagined_moved);
+  const auto decoupled = agents::sensor_score_separation(smoke_context("sensor-decoupled"), 1, 12);
+  EXPECT_EQ(decoupled.expert_like.size(), 11u);
+  mean(decoupled.expert_like);
+  EXPECT_TRUE(agents::sensor_score_separation(smoke_context("dreamer"), 0, 12).expert_like.empty());
+}
+
 // target_critic_every = 3: the target lags the critic after 1 and 2 updates, matches it after 3.
 TEST(SensorAgent, TargetCriticCopiesTheCriticEveryNUpdates) {
   agents::LearnerContext ctx = smoke_context("sensor");

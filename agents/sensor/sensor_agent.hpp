@@ -30,5 +30,14 @@ std::vector<Scalars> sensor_iterations(const LearnerContext& ctx, int iterations
 // Test support: max |critic - target critic| over the weights after `iterations` updates on
 // synthetic episodes (-1 when agent.target_critic_every = 0).
 double sensor_target_critic_gap(const LearnerContext& ctx, int iterations);
+// Test support: discriminator_scores of one bright (expert-like) and one dark (agent-like)
+// episode of `length` steps, after `iterations` updates on bright expert and dark agent
+// episodes; and imagined_discriminator_scores of the bright one with no camera move and every
+// start (drawn with the same seed as a second expert_like, `real_again`) and with three d moves
+// from every other start.
+struct ScoreSeparation {
+  std::vector<double> expert_like, agent_like, real_again, imagined_still, imagined_moved;
+};
+ScoreSeparation sensor_score_separation(const LearnerContext& ctx, int iterations, int length);
 
 }  // namespace sb::agents

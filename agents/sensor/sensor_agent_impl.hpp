@@ -68,6 +68,8 @@ class SensorAgent final : public Learner {
   void save(const fs::path& dir) const override;
   void load(const fs::path& dir) override;
   Scalars update_flops() const override;
+  std::vector<double> discriminator_scores(const Episode& episode) override;  // sensor_diagnostics.cpp
+  std::vector<double> imagined_discriminator_scores(const Episode& episode, const std::vector<std::array<double, 3>>& camera_moves, int stride) override;
   void export_policy(const fs::path& file) const override;
   void import_policy(const fs::path& file) override;
 
@@ -76,6 +78,8 @@ class SensorAgent final : public Learner {
   std::vector<Scalars> iterations_on_synthetic(int iterations);
   double target_critic_gap_after(int iterations);
   void add_synthetic_episodes(int episodes, int length);
+  // The same with pixel values that tell the pools apart: expert 150-255, agent 0-100.
+  void add_distinct_synthetic_episodes(int episodes, int length);
 
  private:
   // Replay and demonstrations (sensor_agent.cpp).

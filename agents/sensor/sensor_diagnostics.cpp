@@ -1,5 +1,7 @@
 // What the SENSOR family's agent measures rather than trains: an iteration's analytic FLOPs,
-// the camera-gradient probe logged to train.csv, and the test hooks on synthetic episodes.
+// the camera-gradient probe logged to train.csv, D's scores of recorded episodes
+// (`view-probe`), and the test hooks on synthetic episodes.
+#include "agents/dataset.hpp"
 #include "agents/nn.hpp"
 #include "agents/sensor/objectives.hpp"
 #include "agents/sensor/sensor_agent.hpp"
@@ -141,6 +143,80 @@ double SensorAgent::target_critic_gap_after(int iterations) {
   return gap;
 }
 
+namespace {
+
+// A recorded episode as the agent's tensors: images uint8 [1, T, S, S, 3], actions [1, T, 9].
+std::pair<torch::Tensor, torch::Tensor> episode_tensors(const Episode& ep, int image_size) {
+  if (ep.actions.size() != ep.images.size())
+    throw std::invalid_argument("episode has " + std::to_string(ep.images.size()) + " images but " + std::to_string(ep.actions.size()) + " actions");
+  std::vector<torch::Tensor> imgs, acts;
+  for (std::size_t t = 0; t < ep.images.size(); ++t) {
+    if (ep.images[t].width != image_size || ep.images[t].height != image_size)
+      throw std::invalid_argument("episode images are " + std::to_string(ep.images[t].width) + " px, the agent's " + std::to_string(image_size));
+    imgs.push_back(nn::image_tensor(ep.images[t]));
+    acts.push_back(action_tensor(ep.actions[t]));
+  }
+  return {torch::stack(imgs).unsqueeze(0), torch::stack(acts).unsqueeze(0)};
+}
+
+std::vector<double> to_vector(const torch::Tensor& t) {
+  const torch::Tensor d = t.to(torch::kDouble).contiguous();
+  return {d.data_ptr<double>(), d.data_ptr<double>() + d.numel()};
+}
+
+}  // namespace
+
+// D on the posterior pairs of one recorded episode, as D sees the expert's pairs in training
+// (filtered from a zero state over the whole episode).
+std::vector<double> SensorAgent::discriminator_scores(const Episode& ep) {
+  if (env_reward() || ep.images.size() < 2) return {};
+  torch::NoGradGuard no_grad;
+  const auto [images, actions] = episode_tensors(ep, env_.image_size);
+  const long T = images.size(1);
+  const torch::Tensor embed = model_->encoder->forward(wm::preprocess(images)).reshape({1, T, -1});
+  const torch::Tensor pairs = posterior_pairs(model_->observe(embed, actions).post_feat, actions);
+  return to_vector(torch::sigmoid(disc_->logits_all(pairs)).reshape({cfg_.ensemble[0], T - 1}).mean(0));
+}
+
+// Imagination as the actors see it (prior steps from posterior starts), with the camera moved
+// by the given actions instead of the sensor policy's.
+std::vector<double> SensorAgent::imagined_discriminator_scores(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
+  if (env_reward() || ep.images.size() < 2) return {};
+  if (stride < 1) throw std::invalid_argument("stride must be positive");
+  torch::NoGradGuard no_grad;
+  const auto [images, actions] = episode_tensors(ep, env_.image_size);
+  const long T = images.size(1), K = static_cast<long>(camera_moves.size());
+  std::vector<long> starts;
+  for (long t = 0; t + K + 1 < T; t += stride) starts.push_back(t);
+  if (starts.empty()) return {};
+  const torch::Tensor embed = model_->encoder->forward(wm::preprocess(images)).reshape({1, T, -1});
+  const wm::LatentState post = model_->observe(embed, actions).flat_post;
+  const torch::Tensor idx = torch::tensor(starts, torch::kLong), acts = actions[0];
+  wm::LatentState s;
+  for (const wm::State& p : post.parts)
+    s.parts.push_back({p.mean.index_select(0, idx), p.std.index_select(0, idx), p.stoch.index_select(0, idx), p.deter.index_select(0, idx)});
+  for (long k = 0; k < K; ++k) {
+    torch::Tensor a = acts.index_select(0, idx + (k + 1)).clone();
+    for (int i = 0; i < 3; ++i) a.select(1, 6 + i).fill_(camera_moves[k][i]);
+    s = model_->img_step(s, a);
+  }
+  torch::Tensor next = acts.index_select(0, idx + (K + 1)).clone();
+  next.narrow(1, 6, 3).zero_();
+  const torch::Tensor pairs = torch::cat({s.feat(), next.narrow(-1, 0, disc_action_dims())}, -1);
+  return to_vector(torch::sigmoid(disc_->logits_all(pairs)).reshape({cfg_.ensemble[0], static_cast<long>(starts.size())}).mean(0));
+}
+
+void SensorAgent::add_distinct_synthetic_episodes(int episodes, int length) {
+  for (int e = 0; e < episodes; ++e)
+    for (auto* pool : {&agent_, &expert_}) {
+      const int lo = pool == &expert_ ? 150 : 0;
+      const torch::Tensor images = torch::randint(lo, lo + 101, {length, env_.image_size, env_.image_size, 3}, torch::kUInt8);
+      const torch::Tensor actions = torch::rand({length, 9}) * 2 - 1;
+      pool->push_back({images, actions, torch::zeros({length})});
+    }
+  env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
+}
+
 void SensorAgent::add_synthetic_episodes(int episodes, int length) {
   for (int e = 0; e < episodes; ++e)
     for (auto* pool : {&agent_, &expert_}) {
@@ -169,6 +245,36 @@ std::vector<Scalars> sensor_iterations(const LearnerContext& ctx, int iterations
   sensor::SensorAgent agent(ctx);
   agent.add_synthetic_episodes(2, agent_seq_len(ctx));
   return agent.iterations_on_synthetic(iterations);
+}
+
+ScoreSeparation sensor_score_separation(const LearnerContext& ctx, int iterations, int length) {
+  sensor::SensorAgent agent(ctx);
+  agent.add_distinct_synthetic_episodes(2, agent_seq_len(ctx));
+  agent.iterations_on_synthetic(iterations);
+  auto episode = [&](int lo) {
+    Episode ep;
+    torch::Tensor pixels = torch::randint(lo, lo + 101, {length, ctx.env.image_size * ctx.env.image_size * 3}, torch::kUInt8);
+    for (int t = 0; t < length; ++t) {
+      sim::Image img;
+      img.width = img.height = ctx.env.image_size;
+      img.rgb.assign(pixels[t].data_ptr<std::uint8_t>(), pixels[t].data_ptr<std::uint8_t>() + pixels.size(1));
+      ep.images.push_back(img);
+      sim::Action a;
+      for (double& m : a.motor) m = 0.5;
+      ep.actions.push_back(a);
+    }
+    return ep;
+  };
+  ScoreSeparation out;
+  const Episode bright = episode(150);
+  out.expert_like = agent.discriminator_scores(bright);
+  out.agent_like = agent.discriminator_scores(episode(0));
+  torch::manual_seed(99);
+  out.real_again = agent.discriminator_scores(bright);
+  torch::manual_seed(99);
+  out.imagined_still = agent.imagined_discriminator_scores(bright, {}, 1);
+  out.imagined_moved = agent.imagined_discriminator_scores(bright, std::vector<std::array<double, 3>>(3, {1.0, 0.0, 0.0}), 2);
+  return out;
 }
 
 double sensor_target_critic_gap(const LearnerContext& ctx, int iterations) {

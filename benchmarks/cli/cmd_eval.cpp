@@ -35,10 +35,7 @@ void run_eval(const EvalOptions& o) {
     source = fs::path(o.run) / "policy.pt";
     if (!fs::exists(source)) {
       // An unfinished run: its newest checkpoint.
-      source.clear();
-      if (fs::is_directory(fs::path(o.run) / "checkpoints"))
-        for (const auto& e : fs::directory_iterator(fs::path(o.run) / "checkpoints"))
-          if (fs::exists(e.path() / "harness.json")) source = e.path();
+      source = latest_checkpoint(o.run);
       if (source.empty()) throw UsageError("run '" + o.run + "' has neither policy.pt nor a checkpoint");
     }
   } else {

@@ -44,19 +44,6 @@ struct MiOptions {
   bool quiet = false;
 };
 
-// One camera parameter moved away from the expert's (3, 90, -45), the rest kept.
-std::vector<double> default_values(const std::string& vary) {
-  if (vary == "d") return {1, 2, 3, 4, 6, 8};
-  if (vary == "a") return {30, 60, 90, 120, 150};
-  return {-10, -25, -45, -60, -80};
-}
-
-sim::Viewpoint moved_view(const std::string& vary, double value) {
-  sim::Viewpoint v = sim::kExpertView;
-  (vary == "d" ? v.d : vary == "a" ? v.a : v.e) = value;
-  return v;
-}
-
 // uint8 [N, S, S, 3] of one view's frames.
 torch::Tensor stack_frames(const std::vector<sim::Image>& frames) {
   const int s = frames.at(0).width;
@@ -80,18 +67,12 @@ std::pair<double, long> short_run_return(const MiOptions& o, const std::string& 
 
 void run_mi(const MiOptions& o) {
   checked_env(o.env);
-  if (o.vary != "d" && o.vary != "a" && o.vary != "e") throw UsageError("--vary must be d, a or e (got '" + o.vary + "')");
   if (o.episodes < 1 || o.stride < 1 || o.mine_steps < 1 || o.batch < 2 || o.train_steps < 0 || o.threads < 1)
     throw UsageError("--episodes, --stride, --mine-steps and --threads must be positive, --batch at least 2, --train-steps not negative");
-  const std::vector<double> values = o.values.empty() ? default_values(o.vary) : o.values;
+  const ViewSweep sweep = view_sweep(o.vary, o.values);
+  const std::vector<double>& values = sweep.values;
   std::vector<sim::Viewpoint> views = {sim::kExpertView};
-  for (double v : values) {
-    const sim::Viewpoint view = moved_view(o.vary, v);
-    const sim::Viewpoint clipped = sim::clip_to_ranges(view);
-    if (!std::isfinite(v) || clipped.d != view.d || clipped.a != view.a || clipped.e != view.e)
-      throw UsageError("--values: " + o.vary + " = " + fmt(v) + " is outside the sensor range (d [0, 10], a [0, 180], e [-90, 0])");
-    views.push_back(view);
-  }
+  views.insert(views.end(), sweep.views.begin(), sweep.views.end());
   const fs::path out = o.out.empty() ? source_dir() / "results" / "mi" : fs::path(o.out);
   const std::string stem = "mi-" + o.env + "-" + o.vary;
   std::error_code ec;
@@ -141,7 +122,7 @@ void run_mi(const MiOptions& o) {
     mi_series.band.push_back(est.bits_std);
   }
   write_file_atomic(out / (stem + ".csv"), csv);
-  const std::string axis = o.vary == "d" ? "camera distance d (expert 3)" : o.vary == "a" ? "camera azimuth a (expert 90)" : "camera elevation e (expert -45)";
+  const std::string& axis = sweep.axis_label;
   Plot mi_plot;
   mi_plot.title = o.env + ": MI between agent-view and expert-view observations";
   mi_plot.xlabel = axis;

@@ -23,5 +23,6 @@ void add_camera_study_command(CLI::App& app);
 void add_screen_table_command(CLI::App& app);
 void add_tune_command(CLI::App& app);
 void add_mi_command(CLI::App& app);
+void add_view_probe_command(CLI::App& app);
 
 }  // namespace sb::bench

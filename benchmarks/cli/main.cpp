@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   sb::bench::add_screen_table_command(app);
   sb::bench::add_tune_command(app);
   sb::bench::add_mi_command(app);
+  sb::bench::add_view_probe_command(app);
   // Bad input, an unwritable path, a corrupt file: one line on stderr, exit 2.
   const auto bad_input = [](const std::exception& e) {
     std::cerr << "sensorbench: error: " << e.what() << "\n";

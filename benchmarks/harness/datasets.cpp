@@ -141,7 +141,26 @@ std::vector<double> roll_out(const DemoRequest& r, sim::Env& env, agents::Learne
   return returns;
 }
 
+void append_step(agents::Episode& ep, const sim::Observation& o, const sim::Action& a, double reward) {
+  ep.images.push_back(o.image);
+  ep.actions.push_back(a);
+  ep.rewards.push_back(static_cast<float>(reward));
+  ep.proprio.emplace_back(o.proprio.begin(), o.proprio.end());
+  ep.camera.push_back(o.camera);
+}
+
 }  // namespace
+
+std::vector<agents::Episode> record_episodes(const DemoRequest& r) {
+  const auto expert = request_policy(r);
+  sim::Env env(demo_env_config(r));
+  std::vector<agents::Episode> episodes;
+  roll_out(r, env, expert.get(), [&](int k, const sim::Observation& o, const sim::Action& a, double reward) {
+    if (k >= static_cast<int>(episodes.size())) episodes.emplace_back();
+    append_step(episodes.back(), o, a, reward);
+  });
+  return episodes;
+}
 
 double record_dataset(const DemoRequest& r, const fs::path& out) {
   const sim::Viewpoint view = sim::parse_viewpoint(r.view);
@@ -164,11 +183,7 @@ double record_dataset(const DemoRequest& r, const fs::path& out) {
   int current = 0;
   const std::vector<double> returns = roll_out(r, env, expert.get(), [&](int k, const sim::Observation& o, const sim::Action& a, double reward) {
     if (k != current) writer.add(ep), ep = agents::Episode{}, current = k;
-    ep.images.push_back(o.image);
-    ep.actions.push_back(a);
-    ep.rewards.push_back(static_cast<float>(reward));
-    ep.proprio.emplace_back(o.proprio.begin(), o.proprio.end());
-    ep.camera.push_back(o.camera);
+    append_step(ep, o, a, reward);
   });
   writer.add(ep);
   writer.close();
@@ -192,6 +207,24 @@ std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest&
   return frames;
 }
 
+DemoRequest demo_request_for(const nlohmann::json& config, const std::string& policy, const std::string& view, bool quiet) {
+  const nlohmann::json& sim_cfg = config.at("sim");
+  DemoRequest r;
+  r.env = config.at("env");
+  r.view = view;
+  r.policy = policy;
+  r.action_repeat = sim_cfg.at("action_repeat");
+  r.time_limit = config.at("run").at("time_limit");
+  r.image_size = sim_cfg.at("image_size");
+  r.supersample = sim_cfg.at("supersample");
+  r.lookat = sim_cfg.at("lookat");
+  const auto scale = sim_cfg.at("sensor_scale").get<std::vector<double>>();
+  if (scale.size() != 3) throw UsageError("config key 'sim.sensor_scale' must list 3 numbers");
+  r.sensor_scale = {scale[0], scale[1], scale[2]};
+  r.quiet = quiet;
+  return r;
+}
+
 void train_or_resume(const nlohmann::json& config, const std::filesystem::path& dir, bool quiet) {
   RunRequest req;
   req.config = config;
@@ -205,18 +238,7 @@ void train_or_resume(const nlohmann::json& config, const std::filesystem::path& 
 agents::DataPaths prepare_datasets(const agents::MethodInfo& method, const nlohmann::json& config, const std::string& demos, bool quiet) {
   agents::DataPaths paths;
   const std::string env = config.at("env"), view = config.at("view");
-  const nlohmann::json& sim_cfg = config.at("sim");
-  DemoRequest base;
-  base.env = env;
-  base.action_repeat = sim_cfg.at("action_repeat");
-  base.time_limit = config.at("run").at("time_limit");
-  base.image_size = sim_cfg.at("image_size");
-  base.supersample = sim_cfg.at("supersample");
-  base.lookat = sim_cfg.at("lookat");
-  const auto scale = sim_cfg.at("sensor_scale").get<std::vector<double>>();
-  if (scale.size() != 3) throw UsageError("config key 'sim.sensor_scale' must list 3 numbers");
-  base.sensor_scale = {scale[0], scale[1], scale[2]};
-  base.quiet = quiet;
+  const DemoRequest base = demo_request_for(config, "expert", DemoRequest{}.view, quiet);
   // A cached file is reused only if it was made the same way: its name carries the cache key
   // (every setting, the renderer's and the expert's fingerprints), and its header must agree.
   auto ensure = [&](DemoRequest r, const std::string& tag) {

@@ -45,6 +45,14 @@ double record_dataset(const DemoRequest& request, const std::filesystem::path& o
 // for all v show the same physics state (`sensorbench mi`).
 std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest& request, const std::vector<sim::Viewpoint>& views, int stride);
 
+// The request that records data the way a run with `config` sees it (its sim settings and time
+// limit), for `policy` with the camera at `view`.
+DemoRequest demo_request_for(const nlohmann::json& config, const std::string& policy, const std::string& view, bool quiet);
+// The request's episodes in memory, images from request.view. The states do not depend on the
+// view (the policies act on proprioception or at random, with the same seeds), so two requests
+// that differ only in their view give the same states seen from two cameras (`view-probe`).
+std::vector<agents::Episode> record_episodes(const DemoRequest& request);
+
 std::filesystem::path data_dir();      // $SENSORBENCH_DATA or <source>/data
 std::filesystem::path experts_dir();   // <source>/results/experts
 std::filesystem::path default_expert(const std::string& env);

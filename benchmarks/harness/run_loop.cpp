@@ -73,7 +73,8 @@ struct LoopState {
   }
 };
 
-// The newest complete checkpoint directory, or empty.
+}  // namespace
+
 fs::path latest_checkpoint(const fs::path& run_dir) {
   const fs::path root = run_dir / "checkpoints";
   fs::path best;
@@ -87,6 +88,8 @@ fs::path latest_checkpoint(const fs::path& run_dir) {
   }
   return best;
 }
+
+namespace {
 
 // Bytes of the regular files under `dir` (what a checkpoint wrote).
 std::uintmax_t directory_bytes(const fs::path& dir) {

@@ -39,6 +39,8 @@ std::unique_ptr<agents::Learner> make_learner(const nlohmann::json& config, cons
 // Loads a checkpoint directory (learner.load) or an exported policy file (import_policy);
 // a LibTorch failure becomes a one-line UsageError naming the file.
 void load_learner_state(agents::Learner& learner, const std::filesystem::path& source);
+// The newest complete checkpoint directory of a run (RUN/checkpoints/stepN with harness.json), or empty.
+std::filesystem::path latest_checkpoint(const std::filesystem::path& run_dir);
 
 struct EvalResult {
   std::vector<double> returns;
