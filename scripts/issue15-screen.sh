@@ -3,7 +3,7 @@
 # small preset, seed 0, one thread per run, two runs at a time): each round is one
 # scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
 # build/sensorbench at that commit). Resumable: rerun the same round after a kill.
-#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 6)
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=runs/camera-screen steps=20000
@@ -23,5 +23,20 @@ case ${1:?usage: $0 ROUND} in
   6) b=/work/bin/sensorbench-0e4c938
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep --set run.updates_per_train=200"
      scripts/camera-screen.sh $b $steps $out "c2u-strongD|$c --set agent.disc_lr=8e-4 --set agent.gp_weight=0.1" ;;
+  # Round 7 (session 10): where the camera's signal is lost. Two 30k runs (combo2, and combo2 with
+  # free nats 1) under runs/view-probe, then `view-probe` of each along d, a and e, for the
+  # expert's and a random policy's states (results/camera/view-probe/, .../freenats1/).
+  7) b=/work/bin/sensorbench-4fd6c14 probe=build/sensorbench
+     c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
+     for v in "combo2|" "combo2-freenats1|--set agent.world_model.free_nats=1"; do
+       name=${v%%|*} sets=${v#*|} dir=runs/view-probe/cheetah-sensor-$name-d5a60e-20
+       resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
+       grep -qs '"finished"' "$dir/status.json" || { time nice -n 5 "$b" train --method sensor --env cheetah --view d5a60e-20 --preset small \
+         --threads 1 --steps 30000 $c $sets --out "$dir" --quiet "${resume[@]}"; } >>"$dir.log" 2>&1
+       out=results/camera/view-probe; [[ $name == combo2 ]] || out=$out/${name#combo2-}
+       for p in expert random; do for x in d a e; do
+         "$probe" view-probe --run "$dir" --vary $x --policy $p --episodes 2 --quiet --out "$out"
+       done; done
+     done ;;
   *) echo "issue15-screen: unknown round '$1'" >&2; exit 2 ;;
 esac
