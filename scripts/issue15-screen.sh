@@ -23,12 +23,13 @@ case ${1:?usage: $0 ROUND} in
   6) b=/work/bin/sensorbench-0e4c938
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep --set run.updates_per_train=200"
      scripts/camera-screen.sh $b $steps $out "c2u-strongD|$c --set agent.disc_lr=8e-4 --set agent.gp_weight=0.1" ;;
-  # Round 7 (session 10): where the camera's signal is lost. Two 30k runs (combo2, and combo2 with
-  # free nats 1) under runs/view-probe, then `view-probe` of each along d, a and e, for the
-  # expert's and a random policy's states (results/camera/view-probe/, .../freenats1/).
+  # Round 7 (session 10): where the camera's signal is lost. Three 30k runs (combo2; combo2 with
+  # free nats 1; with camera exploration noise 0.5) under runs/view-probe, then `view-probe` of each
+  # along d, a and e, for the expert's and a random policy's states (results/camera/view-probe/,
+  # .../freenats1/, .../camnoise05/).
   7) b=/work/bin/sensorbench-4fd6c14 probe=build/sensorbench
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     for v in "combo2|" "combo2-freenats1|--set agent.world_model.free_nats=1"; do
+     for v in "combo2|" "combo2-freenats1|--set agent.world_model.free_nats=1" "combo2-camnoise05|--set agent.sensor_expl_noise=0.5"; do
        name=${v%%|*} sets=${v#*|} dir=runs/view-probe/cheetah-sensor-$name-d5a60e-20
        resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
        grep -qs '"finished"' "$dir/status.json" || { time nice -n 5 "$b" train --method sensor --env cheetah --view d5a60e-20 --preset small \
