@@ -287,20 +287,29 @@ SeqEpisode SensorAgent::from_stored(const StoredEpisode& s) const {
   return {img, act.narrow(1, 0, 9).clone(), rewards};
 }
 
+std::pair<torch::Tensor, torch::Tensor> episode_tensors(const Episode& ep, int image_size) {
+  if (ep.actions.size() != ep.images.size())
+    throw std::invalid_argument("episode has " + std::to_string(ep.images.size()) + " images but " + std::to_string(ep.actions.size()) + " actions");
+  std::vector<torch::Tensor> imgs, acts;
+  for (std::size_t t = 0; t < ep.images.size(); ++t) {
+    if (ep.images[t].width != image_size || ep.images[t].height != image_size)
+      throw std::invalid_argument("episode images are " + std::to_string(ep.images[t].width) + " px, the agent's " + std::to_string(image_size));
+    imgs.push_back(image_tensor(ep.images[t]));
+    acts.push_back(action_tensor(ep.actions[t]));
+  }
+  return {torch::stack(imgs), torch::stack(acts)};
+}
+
 void SensorAgent::load_expert(const fs::path& file) {
   const Dataset ds = read_dataset(file);
   if (ds.info.env != env_.env) throw DatasetError("dataset '" + file.string() + "' is for " + ds.info.env + ", not " + env_.env);
   if (ds.image_size != env_.image_size) throw DatasetError("dataset '" + file.string() + "' has " + std::to_string(ds.image_size) + " px images");
   for (const auto& ep : ds.episodes) {
-    std::vector<torch::Tensor> imgs, acts;
-    for (std::size_t t = 0; t < ep.images.size(); ++t) {
-      imgs.push_back(image_tensor(ep.images[t]));
-      sim::Action a = ep.actions[t];
-      a.sensor = {0, 0, 0};  // the expert's camera never moves
-      acts.push_back(action_tensor(a));
-    }
-    const long n = static_cast<long>(imgs.size());
-    if (n >= cfg_.seq_len) expert_.push_back({torch::stack(imgs), torch::stack(acts), torch::zeros({n})});  // the imitation methods never read its rewards
+    const long n = static_cast<long>(ep.images.size());
+    if (n < cfg_.seq_len) continue;
+    auto [images, actions] = episode_tensors(ep, env_.image_size);
+    actions.narrow(1, 6, 3).zero_();  // the expert's camera never moves
+    expert_.push_back({images, actions, torch::zeros({n})});  // the imitation methods never read its rewards
   }
   if (expert_.empty()) throw DatasetError("dataset '" + file.string() + "' has no episode of at least seq_len = " + std::to_string(cfg_.seq_len) + " steps");
 }

@@ -54,6 +54,10 @@ inline torch::Tensor action_tensor(const sim::Action& a) {
   return t;
 }
 
+// A recorded episode (agents/dataset.hpp) as tensors: images uint8 [T, S, S, 3], actions
+// [T, 9]; throws std::invalid_argument for images of another size or a missing action.
+std::pair<torch::Tensor, torch::Tensor> episode_tensors(const Episode& ep, int image_size);
+
 inline double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 class SensorAgent final : public Learner {

@@ -145,20 +145,6 @@ double SensorAgent::target_critic_gap_after(int iterations) {
 
 namespace {
 
-// A recorded episode as the agent's tensors: images uint8 [1, T, S, S, 3], actions [1, T, 9].
-std::pair<torch::Tensor, torch::Tensor> episode_tensors(const Episode& ep, int image_size) {
-  if (ep.actions.size() != ep.images.size())
-    throw std::invalid_argument("episode has " + std::to_string(ep.images.size()) + " images but " + std::to_string(ep.actions.size()) + " actions");
-  std::vector<torch::Tensor> imgs, acts;
-  for (std::size_t t = 0; t < ep.images.size(); ++t) {
-    if (ep.images[t].width != image_size || ep.images[t].height != image_size)
-      throw std::invalid_argument("episode images are " + std::to_string(ep.images[t].width) + " px, the agent's " + std::to_string(image_size));
-    imgs.push_back(nn::image_tensor(ep.images[t]));
-    acts.push_back(action_tensor(ep.actions[t]));
-  }
-  return {torch::stack(imgs).unsqueeze(0), torch::stack(acts).unsqueeze(0)};
-}
-
 std::vector<double> to_vector(const torch::Tensor& t) {
   const torch::Tensor d = t.to(torch::kDouble).contiguous();
   return {d.data_ptr<double>(), d.data_ptr<double>() + d.numel()};
@@ -171,7 +157,8 @@ std::vector<double> to_vector(const torch::Tensor& t) {
 std::vector<double> SensorAgent::discriminator_scores(const Episode& ep) {
   if (env_reward() || ep.images.size() < 2) return {};
   torch::NoGradGuard no_grad;
-  const auto [images, actions] = episode_tensors(ep, env_.image_size);
+  const auto [frames, acts] = episode_tensors(ep, env_.image_size);
+  const torch::Tensor images = frames.unsqueeze(0), actions = acts.unsqueeze(0);
   const long T = images.size(1);
   const torch::Tensor embed = model_->encoder->forward(wm::preprocess(images)).reshape({1, T, -1});
   const torch::Tensor pairs = posterior_pairs(model_->observe(embed, actions).post_feat, actions);
@@ -184,14 +171,15 @@ std::vector<double> SensorAgent::imagined_discriminator_scores(const Episode& ep
   if (env_reward() || ep.images.size() < 2) return {};
   if (stride < 1) throw std::invalid_argument("stride must be positive");
   torch::NoGradGuard no_grad;
-  const auto [images, actions] = episode_tensors(ep, env_.image_size);
+  const auto [frames, acts] = episode_tensors(ep, env_.image_size);
+  const torch::Tensor images = frames.unsqueeze(0), actions = acts.unsqueeze(0);
   const long T = images.size(1), K = static_cast<long>(camera_moves.size());
   std::vector<long> starts;
   for (long t = 0; t + K + 1 < T; t += stride) starts.push_back(t);
   if (starts.empty()) return {};
   const torch::Tensor embed = model_->encoder->forward(wm::preprocess(images)).reshape({1, T, -1});
   const wm::LatentState post = model_->observe(embed, actions).flat_post;
-  const torch::Tensor idx = torch::tensor(starts, torch::kLong), acts = actions[0];
+  const torch::Tensor idx = torch::tensor(starts, torch::kLong);
   wm::LatentState s;
   for (const wm::State& p : post.parts)
     s.parts.push_back({p.mean.index_select(0, idx), p.std.index_select(0, idx), p.stoch.index_select(0, idx), p.deter.index_select(0, idx)});

@@ -67,14 +67,10 @@ double real_at_ends(const std::vector<double>& real, std::size_t starts, long k,
   return starts ? s / static_cast<double>(starts) : NAN;
 }
 
-double mean_of(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? NAN : s / static_cast<double>(v.size());
-}
 
 Moments moments(const std::vector<double>& d) {
   Moments m;
+  if (d.empty()) return {NAN, NAN, NAN};
   for (double x : d) m.mean += x, m.logit += std::log(std::max(x, 1e-6)) - std::log(std::max(1 - x, 1e-6));
   m.mean /= static_cast<double>(d.size());
   m.logit /= static_cast<double>(d.size());
@@ -149,18 +145,18 @@ void run_view_probe(const ViewProbeOptions& o) {
     const Moments m = moments(scores);
     if (!o.quiet)
       std::fprintf(stderr, "view-probe %s %s=%g (%s): D %.4f +- %.4f; imagined from the expert view %.4f (real %.4f), to it %.4f (real %.4f)\n",
-                   env.c_str(), o.vary.c_str(), sweep.values[k], spec.c_str(), m.mean, m.std, mean_of(from_expert), real_end, mean_of(back_home), expert_end);
+                   env.c_str(), o.vary.c_str(), sweep.values[k], spec.c_str(), m.mean, m.std, moments(from_expert).mean, real_end, moments(back_home).mean, expert_end);
     csv += env + "," + method + "," + std::to_string(ckpt_steps) + "," + o.policy + "," + o.vary + "," + fmt(sweep.values[k]) + "," + spec + "," +
            f4(sim::viewpoint_error(view)) + "," + std::to_string(o.episodes) + "," + std::to_string(scores.size()) + "," + f4(m.mean) + "," +
-           f4(m.std) + "," + f4(m.logit) + "," + std::to_string(steps) + "," + f4(real_end) + "," + f4(mean_of(from_expert)) + "," + f4(expert_end) + "," +
-           f4(mean_of(back_home)) + "\n";
+           f4(m.std) + "," + f4(m.logit) + "," + std::to_string(steps) + "," + f4(real_end) + "," + f4(moments(from_expert).mean) + "," + f4(expert_end) + "," +
+           f4(moments(back_home).mean) + "\n";
     series.x.push_back(sweep.values[k]);
     series.y.push_back(m.mean);
     series.band.push_back(m.std);
     away.x.push_back(sweep.values[k]);
-    away.y.push_back(mean_of(from_expert));
+    away.y.push_back(moments(from_expert).mean);
     home.x.push_back(sweep.values[k]);
-    home.y.push_back(mean_of(back_home));
+    home.y.push_back(moments(back_home).mean);
   }
   write_file_atomic(out / (stem + ".csv"), csv);
   Plot plot;
