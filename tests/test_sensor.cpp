@@ -375,6 +375,30 @@ TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
   EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
 }
 
+// camera_head > 0: a head on the posterior GRU state learns the agent's camera pose with the
+// world model (its loss falls on synthetic episodes whose pose integrates the camera actions),
+// its gradient reaches the RSSM and stays out of the policy; 0 builds no head.
+TEST(SensorAgent, CameraHeadLearnsThePoseFromTheDeterministicState) {
+  agents::LearnerContext ctx = smoke_context("sensor");
+  ctx.config["prefill"] = 0;
+  ctx.config["camera_head"] = 1.0;
+  ctx.config["model_lr"] = 1e-3;
+  torch::manual_seed(13);
+  const auto steps = agents::sensor_iterations(ctx, 40);
+  ASSERT_TRUE(steps.front().count("camera_head_loss"));
+  double first = 0, last = 0;
+  for (int i = 0; i < 5; ++i) first += steps[i].at("camera_head_loss"), last += steps[steps.size() - 1 - i].at("camera_head_loss");
+  EXPECT_LT(last, 0.7 * first);
+  auto reach = agents::sensor_gradient_reach(ctx);
+  for (const char* g : {"camera_head", "rssm", "encoder"}) EXPECT_TRUE(reach["world_model"][g]) << g;
+  EXPECT_FALSE(reach["world_model"]["policy"]);
+  EXPECT_FALSE(reach["actor"]["camera_head"]);  // imagination never reads the head
+  ctx.config["camera_head"] = 0.0;
+  EXPECT_FALSE(agents::sensor_iterations(ctx, 1).front().count("camera_head_loss"));
+  ctx.config["camera_head"] = -1.0;
+  EXPECT_THROW(agents::sensor_iterations(ctx, 1), std::invalid_argument);
+}
+
 // dreamer (agent.reward_source = env): the reward head learns the env's reward with the world
 // model, no discriminator trains, and the losses reach what Dreamer's do.
 TEST(SensorAgent, DreamerRewardHeadLearnsTheEnvRewardWithoutADiscriminator) {

@@ -52,6 +52,10 @@ SensorAgent::SensorAgent(const LearnerContext& ctx)
     reward_head_ = nn::mlp(model_->feat_dims(), std::vector<int>(cfg_.reward_layers, cfg_.reward_units), 1, elu);
     wm::glorot_init(*reward_head_);
   }
+  if (cfg_.camera_head > 0) {
+    camera_head_ = nn::mlp(wc.deter * (cfg_.decoupled ? 2 : 1), {cfg_.state_units}, 3, elu);
+    wm::glorot_init(*camera_head_);
+  }
   model_opt_ = adamw(model_parameters(), cfg_.model_lr);
   actor_opt_ = adamw(policy_->parameters(), cfg_.actor_lr);
   critic_opt_ = adamw(critic_->parameters(), cfg_.critic_lr);
@@ -76,6 +80,7 @@ void SensorAgent::begin_episode(const sim::Observation& first, bool eval) {
     pending_images_ = {image_tensor(first.image)};
     pending_actions_ = {torch::zeros({9})};
     pending_rewards_ = {0.0f};
+    pending_cameras_ = {camera_tensor(first.camera)};
     if (cfg_.prefill_sensor == "sweep" && env_steps_seen_ < cfg_.prefill)
       for (int i = 0; i < 3; ++i) {
         sweep_action_[i] = cfg_.prefill_sensor_scale * rng_.uniform(-1.0, 1.0);
@@ -125,14 +130,16 @@ void SensorAgent::observe(const sim::Observation&, const sim::Action& action, co
   for (double& v : applied.sensor) v = std::clamp(v, -1.0, 1.0);
   pending_actions_.push_back(action_tensor(applied));
   pending_rewards_.push_back(static_cast<float>(step.reward));
+  pending_cameras_.push_back(camera_tensor(step.obs.camera));
   if (step.terminated || step.truncated) {
     if (static_cast<int>(pending_images_.size()) >= cfg_.seq_len) {
-      agent_.push_back({torch::stack(pending_images_), torch::stack(pending_actions_), torch::tensor(pending_rewards_)});
+      agent_.push_back({torch::stack(pending_images_), torch::stack(pending_actions_), torch::tensor(pending_rewards_), torch::stack(pending_cameras_)});
       if (store_.enabled()) store_.write("agent", static_cast<long>(agent_.size()) - 1, to_stored(agent_.back()));
     }
     pending_images_.clear();
     pending_actions_.clear();
     pending_rewards_.clear();
+    pending_cameras_.clear();
   }
 }
 
@@ -168,13 +175,15 @@ void SensorAgent::save(const fs::path& dir) const {
   if (!prior_ensemble_.is_empty()) nn::save_atomic(prior_ensemble_, dir / "prior_ensemble.pt"), nn::save_atomic(*prior_opt_, dir / "prior_opt.pt");
   if (!disc_.is_empty()) nn::save_atomic(disc_, dir / "discriminator.pt");
   if (!reward_head_.is_empty()) nn::save_atomic(reward_head_, dir / "reward_head.pt");
+  if (!camera_head_.is_empty()) nn::save_atomic(camera_head_, dir / "camera_head.pt");
   nn::save_atomic(*model_opt_, dir / "model_opt.pt");
   nn::save_atomic(*actor_opt_, dir / "actor_opt.pt");
   nn::save_atomic(*critic_opt_, dir / "critic_opt.pt");
   for (std::size_t h = 0; h < disc_opts_.size(); ++h) nn::save_atomic(*disc_opts_[h], dir / ("disc_opt" + std::to_string(h) + ".pt"));
-  std::vector<torch::Tensor> imgs, acts, rews;
+  std::vector<torch::Tensor> imgs, acts, rews, cams;
   std::vector<long> lengths;
-  for (const auto& e : agent_) imgs.push_back(e.images), acts.push_back(e.actions), rews.push_back(e.rewards), lengths.push_back(e.images.size(0));
+  for (const auto& e : agent_)
+    imgs.push_back(e.images), acts.push_back(e.actions), rews.push_back(e.rewards), cams.push_back(e.camera), lengths.push_back(e.images.size(0));
   std::map<std::string, torch::Tensor> t = {{"counters", torch::tensor({env_steps_seen_, iterations_}, torch::kInt64)},
                                             {"rng", nn::rng_state_tensor(rng_)},
                                             {"torch_rng", nn::torch_rng_state()},
@@ -186,6 +195,7 @@ void SensorAgent::save(const fs::path& dir) const {
     t["images"] = imgs.empty() ? torch::zeros({0}, torch::kUInt8) : torch::cat(imgs);
     t["actions"] = acts.empty() ? torch::zeros({0}) : torch::cat(acts);
     t["rewards"] = rews.empty() ? torch::zeros({0}) : torch::cat(rews);
+    t["cameras"] = cams.empty() ? torch::zeros({0, 3}) : torch::cat(cams);
   }
   nn::save_tensors(dir / "agent_state.pt", t);
 }
@@ -198,6 +208,7 @@ void SensorAgent::load(const fs::path& dir) {
   if (!prior_ensemble_.is_empty()) torch::load(prior_ensemble_, (dir / "prior_ensemble.pt").string()), torch::load(*prior_opt_, (dir / "prior_opt.pt").string());
   if (!disc_.is_empty()) torch::load(disc_, (dir / "discriminator.pt").string());
   if (!reward_head_.is_empty()) torch::load(reward_head_, (dir / "reward_head.pt").string());
+  if (!camera_head_.is_empty()) torch::load(camera_head_, (dir / "camera_head.pt").string());
   torch::load(*model_opt_, (dir / "model_opt.pt").string());
   torch::load(*actor_opt_, (dir / "actor_opt.pt").string());
   torch::load(*critic_opt_, (dir / "critic_opt.pt").string());
@@ -207,7 +218,7 @@ void SensorAgent::load(const fs::path& dir) {
   set_lr(*model_opt_, cfg_.model_lr), set_lr(*actor_opt_, cfg_.actor_lr), set_lr(*critic_opt_, cfg_.critic_lr);
   for (auto& o : disc_opts_) set_lr(*o, cfg_.disc_lr);
   if (prior_opt_) set_lr(*prior_opt_, cfg_.model_lr);
-  auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes"}, {"images", "actions", "rewards"});
+  auto t = nn::load_tensors(dir / "agent_state.pt", {"counters", "rng", "torch_rng", "lengths", "n_episodes"}, {"images", "actions", "rewards", "cameras"});
   env_steps_seen_ = t["counters"][0].item<long>();
   iterations_ = t["counters"][1].item<long>();
   nn::restore_rng(rng_, t["rng"]);
@@ -221,9 +232,12 @@ void SensorAgent::load(const fs::path& dir) {
       const long n = t["lengths"][e].item<long>();
       if (n < 1 || offset + n > t["images"].size(0) || offset + n > t["actions"].size(0)) throw std::runtime_error("agent_state.pt: replay shorter than its lengths");
       // Checkpoints from before rewards were recorded have none: zeros (only agent.reward_source = env reads them).
+      // and from before camera poses were: NaN poses, which agent.camera_head leaves out of its loss.
       const bool has_rewards = t.count("rewards") && t["rewards"].size(0) >= offset + n;
+      const bool has_cameras = t.count("cameras") && t["cameras"].size(0) >= offset + n;
       agent_.push_back({t["images"].narrow(0, offset, n).clone(), t["actions"].narrow(0, offset, n).clone(),
-                        has_rewards ? t["rewards"].narrow(0, offset, n).clone() : torch::zeros({n})});
+                        has_rewards ? t["rewards"].narrow(0, offset, n).clone() : torch::zeros({n}),
+                        has_cameras ? t["cameras"].narrow(0, offset, n).clone() : torch::full({n, 3}, NAN)});
       offset += n;
     }
     // A checkpoint made before the episode store (or without one) resumed into a run that has
@@ -268,7 +282,8 @@ void SensorAgent::set_lr(torch::optim::AdamW& opt, double lr) {
 // were recorded have [T, 9]; their rewards read as 0).
 StoredEpisode SensorAgent::to_stored(const SeqEpisode& e) {
   StoredEpisode s;
-  const torch::Tensor img = e.images.contiguous(), act = torch::cat({e.actions, e.rewards.unsqueeze(1)}, 1).contiguous();
+  // One float table per step: 9 action columns, the reward, the camera pose.
+  const torch::Tensor img = e.images.contiguous(), act = torch::cat({e.actions, e.rewards.unsqueeze(1), e.camera}, 1).contiguous();
   s.image_shape = img.sizes().vec();
   s.action_shape = act.sizes().vec();
   s.images.assign(img.data_ptr<std::uint8_t>(), img.data_ptr<std::uint8_t>() + img.numel());
@@ -278,13 +293,16 @@ StoredEpisode SensorAgent::to_stored(const SeqEpisode& e) {
 
 SeqEpisode SensorAgent::from_stored(const StoredEpisode& s) const {
   if (s.image_shape.size() != 4 || s.image_shape[1] != env_.image_size || s.image_shape[2] != env_.image_size || s.image_shape[3] != 3 ||
-      s.action_shape.size() != 2 || s.action_shape[0] != s.image_shape[0] || (s.action_shape[1] != 9 && s.action_shape[1] != 10))
+      s.action_shape.size() != 2 || s.action_shape[0] != s.image_shape[0] ||
+      (s.action_shape[1] != 9 && s.action_shape[1] != 10 && s.action_shape[1] != 13))
     throw std::runtime_error("episode store: an episode has the wrong shape");
   torch::Tensor img = torch::empty(s.image_shape, torch::kUInt8), act = torch::empty(s.action_shape);
   std::memcpy(img.data_ptr<std::uint8_t>(), s.images.data(), s.images.size());
   std::memcpy(act.data_ptr<float>(), s.actions.data(), s.actions.size() * sizeof(float));
-  const torch::Tensor rewards = s.action_shape[1] == 10 ? act.select(1, 9).clone() : torch::zeros({s.action_shape[0]});
-  return {img, act.narrow(1, 0, 9).clone(), rewards};
+  // Stores from before rewards (9 columns) or camera poses (10) were recorded: zeros, NaN poses.
+  const torch::Tensor rewards = s.action_shape[1] >= 10 ? act.select(1, 9).clone() : torch::zeros({s.action_shape[0]});
+  const torch::Tensor camera = s.action_shape[1] == 13 ? act.narrow(1, 10, 3).clone() : torch::full({s.action_shape[0], 3}, NAN);
+  return {img, act.narrow(1, 0, 9).clone(), rewards, camera};
 }
 
 std::pair<torch::Tensor, torch::Tensor> episode_tensors(const Episode& ep, int image_size) {
@@ -309,7 +327,10 @@ void SensorAgent::load_expert(const fs::path& file) {
     if (n < cfg_.seq_len) continue;
     auto [images, actions] = episode_tensors(ep, env_.image_size);
     actions.narrow(1, 6, 3).zero_();  // the expert's camera never moves
-    expert_.push_back({images, actions, torch::zeros({n})});  // the imitation methods never read its rewards
+    std::vector<torch::Tensor> camera;
+    for (const sim::Viewpoint& v : ep.camera) camera.push_back(camera_tensor(v));
+    // The imitation methods never read its rewards; its poses are no label either (camera_head trains on the agent's alone).
+    expert_.push_back({images, actions, torch::zeros({n}), camera.size() == static_cast<std::size_t>(n) ? torch::stack(camera) : torch::full({n, 3}, NAN)});
   }
   if (expert_.empty()) throw DatasetError("dataset '" + file.string() + "' has no episode of at least seq_len = " + std::to_string(cfg_.seq_len) + " steps");
 }
@@ -318,7 +339,7 @@ void SensorAgent::load_expert(const fs::path& file) {
 SensorAgent::Batch SensorAgent::sample(const std::vector<const std::vector<SeqEpisode>*>& pools) {
   long total = 0;
   for (const auto* p : pools) total += static_cast<long>(p->size());
-  std::vector<torch::Tensor> imgs, acts, rews;
+  std::vector<torch::Tensor> imgs, acts, rews, cams;
   std::vector<long> first_rows;
   for (int b = 0; b < cfg_.batch_size; ++b) {
     long k = static_cast<long>(rng_.uniform() * total);
@@ -336,8 +357,9 @@ SensorAgent::Batch SensorAgent::sample(const std::vector<const std::vector<SeqEp
     imgs.push_back(ep->images.narrow(0, start, cfg_.seq_len));
     acts.push_back(ep->actions.narrow(0, start, cfg_.seq_len));
     rews.push_back(ep->rewards.narrow(0, start, cfg_.seq_len));
+    cams.push_back(ep->camera.narrow(0, start, cfg_.seq_len));
   }
-  return {torch::stack(imgs), torch::stack(acts), torch::stack(rews), first_rows};
+  return {torch::stack(imgs), torch::stack(acts), torch::stack(rews), torch::stack(cams), first_rows};
 }
 
 }  // namespace sensor

@@ -34,6 +34,7 @@
 #include "agents/sensor/policy.hpp"
 #include "agents/sensor/sensor_config.hpp"
 #include "agents/world_model/world_model.hpp"
+#include "sim/viewpoint.hpp"
 
 namespace sb::agents::sensor {
 
@@ -41,10 +42,18 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // Episodes as tensors: images uint8 [T+1, S, S, 3], actions float [T+1, 9] (action t led to
-// image t; row 0 is zero), rewards float [T+1] (the env's reward on arriving at image t).
+// image t; row 0 is zero), rewards float [T+1] (the env's reward on arriving at image t),
+// camera float [T+1, 3] (the pose image t was taken from, camera_tensor's scaling).
 struct SeqEpisode {
-  torch::Tensor images, actions, rewards;
+  torch::Tensor images, actions, rewards, camera;
 };
+
+// A camera pose as float [3]: d, a and e each mapped linearly from its sensor range to [-1, 1].
+inline torch::Tensor camera_tensor(const sim::Viewpoint& v) {
+  const sim::SensorRanges& r = sim::kSensorRanges;
+  auto unit = [](double x, double lo, double hi) { return static_cast<float>(2 * (x - lo) / (hi - lo) - 1); };
+  return torch::tensor({unit(v.d, r.d_min, r.d_max), unit(v.a, r.a_min, r.a_max), unit(v.e, r.e_min, r.e_max)});
+}
 
 inline torch::Tensor action_tensor(const sim::Action& a) {
   torch::Tensor t = torch::empty({9});
@@ -88,7 +97,7 @@ class SensorAgent final : public Learner {
  private:
   // Replay and demonstrations (sensor_agent.cpp).
   struct Batch {
-    torch::Tensor images, actions, rewards;
+    torch::Tensor images, actions, rewards, camera;
     std::vector<long> first_pool_rows;  // batch rows drawn from pools[0]
   };
   static void set_lr(torch::optim::AdamW& opt, double lr);
@@ -101,6 +110,8 @@ class SensorAgent final : public Learner {
   bool env_reward() const { return cfg_.reward_source == "env"; }
   std::vector<torch::Tensor> model_parameters() const;  // the world model's, and the reward head's (agent.reward_source = env)
   torch::Tensor reward_head_loss(const Batch& batch, const wm::WorldModelImpl::Loss& wl);
+  // agent.camera_head: the pose regression on the agent rows' posterior GRU states (undefined when the batch drew none).
+  torch::Tensor camera_head_loss(const Batch& batch, const wm::WorldModelImpl::Loss& wl);
   struct Imagined {
     torch::Tensor feat, act;        // [H+1, N, F], [H, N, 9]
     torch::Tensor first_action;     // act[0] as the model consumed it (for gradient probes)
@@ -152,11 +163,13 @@ class SensorAgent final : public Learner {
   std::unique_ptr<torch::optim::AdamW> prior_opt_;
   Ensemble disc_{nullptr};                        // agent.reward_source = discriminator only
   torch::nn::Sequential reward_head_{nullptr};    // agent.reward_source = env only
+  torch::nn::Sequential camera_head_{nullptr};    // agent.camera_head > 0 only
   std::unique_ptr<torch::optim::AdamW> model_opt_, actor_opt_, critic_opt_;
   std::vector<std::unique_ptr<torch::optim::AdamW>> disc_opts_;
   std::vector<SeqEpisode> agent_, expert_;
   std::vector<torch::Tensor> pending_images_, pending_actions_;
   std::vector<float> pending_rewards_;
+  std::vector<torch::Tensor> pending_cameras_;
   wm::LatentState state_;
   torch::Tensor prev_action_;
   torch::Tensor noise_scale_;  // [1, 9]: exploration noise per action dimension

@@ -94,6 +94,14 @@ struct SensorConfig {
   // imagined step t that of the state it reaches. No discriminator, no expert data (dreamer).
   std::string reward_source = "discriminator";
   int reward_units = 400, reward_layers = 2;
+  // Weight of a camera-pose head on the world model's deterministic state: an MLP regresses the
+  // agent's own camera pose (d, a, e, each scaled to [-1, 1] over its range) from the posterior's
+  // GRU state, on the agent's replayed sequences only (the agent knows where its camera is; the
+  // expert's pose is never a label). The GRU is what imagination rolls forward from the actions,
+  // so the pose it is made to carry moves with imagined camera actions (issue 15: without it an
+  // imagined move from d = 8 to the expert view changes D by 7% of what the real move does).
+  // 0 = no head (the paper's world model).
+  double camera_head = 0.0;
 
   void validate() const {
     if (ensemble.size() != 2 || ensemble[1] < 1 || ensemble[1] > ensemble[0])
@@ -122,6 +130,7 @@ struct SensorConfig {
     if (reward_source != "discriminator" && reward_source != "env")
       throw std::invalid_argument("config key 'agent.reward_source' must be discriminator or env");
     if (reward_units < 1 || reward_layers < 0) throw std::invalid_argument("agent.reward_units must be >= 1 and agent.reward_layers >= 0");
+    if (!(camera_head >= 0)) throw std::invalid_argument("config key 'agent.camera_head' must be >= 0");
     if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
       throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
   }
@@ -133,7 +142,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, se
                                    disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
                                    prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad, return_kind, lambda,
                                    target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads,
-                                   reward_source, reward_units, reward_layers)
+                                   reward_source, reward_units, reward_layers, camera_head)
 
 inline SensorConfig parse_sensor_config(const nlohmann::json& j) {
   SensorConfig c = j.get<SensorConfig>();

@@ -40,6 +40,7 @@ Scalars SensorAgent::update_flops() const {
     f["world_model_flops"] += 3 * reward * BT;
     f["actor_critic_flops"] += 2 * reward * HN;
   }
+  if (!camera_head_.is_empty()) f["world_model_flops"] += 3 * wm::dense_flops_per_row(*camera_head_) * BT;  // at most every row
   if (!prior_ensemble_.is_empty()) {  // its training beside the world model's, its spread under the actor's loss
     double head = 0;
     for (const auto& t : prior_ensemble_->head_parameters(0))
@@ -91,6 +92,10 @@ std::map<std::string, std::map<std::string, bool>> SensorAgent::gradient_reach()
       {"rssm", [&] { std::vector<torch::Tensor> p; for (auto& r : model_->rssms) for (auto& t : r->parameters()) p.push_back(t); return p; }()},
       {"policy", policy_->parameters()}, {"critic", critic_->parameters()}};
   std::vector<std::pair<std::string, torch::Tensor>> losses = {{"world_model", wl.total}, {"actor", al.actor}, {"critic", al.critic}};
+  if (!camera_head_.is_empty()) {
+    groups["camera_head"] = camera_head_->parameters();
+    losses[0].second = losses[0].second + cfg_.camera_head * camera_head_loss(batch, wl);
+  }
   if (env_reward()) {
     groups["reward_head"] = reward_head_->parameters();
     losses[0].second = wl.total + reward_head_loss(batch, wl);
@@ -144,6 +149,12 @@ double SensorAgent::target_critic_gap_after(int iterations) {
 }
 
 namespace {
+
+// A pose that follows the camera actions (row t sums 0.1 x actions 0..t, clipped to [-1, 1]),
+// as the env's does, so that a camera head can learn it from the GRU state.
+torch::Tensor synthetic_camera(const torch::Tensor& actions) {
+  return (0.1 * actions.narrow(1, 6, 3)).cumsum(0).clamp(-1, 1);
+}
 
 std::vector<double> to_vector(const torch::Tensor& t) {
   const torch::Tensor d = t.to(torch::kDouble).contiguous();
@@ -200,7 +211,7 @@ void SensorAgent::add_distinct_synthetic_episodes(int episodes, int length) {
       const int lo = pool == &expert_ ? 150 : 0;
       const torch::Tensor images = torch::randint(lo, lo + 101, {length, env_.image_size, env_.image_size, 3}, torch::kUInt8);
       const torch::Tensor actions = torch::rand({length, 9}) * 2 - 1;
-      pool->push_back({images, actions, torch::zeros({length})});
+      pool->push_back({images, actions, torch::zeros({length}), synthetic_camera(actions)});
     }
   env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
 }
@@ -210,7 +221,8 @@ void SensorAgent::add_synthetic_episodes(int episodes, int length) {
     for (auto* pool : {&agent_, &expert_}) {
       const torch::Tensor images = torch::randint(0, 256, {length, env_.image_size, env_.image_size, 3}, torch::kUInt8);
       const torch::Tensor actions = torch::rand({length, 9}) * 2 - 1;
-      pool->push_back({images, actions, actions.select(1, 0).clone()});  // reward: the first action that led here, which the model can learn
+      // reward: the first action that led here, which the model can learn; the pose integrates the camera actions
+      pool->push_back({images, actions, actions.select(1, 0).clone(), synthetic_camera(actions)});
     }
   env_steps_seen_ = std::max(env_steps_seen_, cfg_.prefill);
 }

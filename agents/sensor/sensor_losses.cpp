@@ -12,6 +12,8 @@ std::vector<torch::Tensor> SensorAgent::model_parameters() const {
   std::vector<torch::Tensor> p = model_->parameters();
   if (!reward_head_.is_empty())
     for (const auto& t : reward_head_->parameters()) p.push_back(t);
+  if (!camera_head_.is_empty())
+    for (const auto& t : camera_head_->parameters()) p.push_back(t);
   return p;
 }
 
@@ -19,6 +21,21 @@ std::vector<torch::Tensor> SensorAgent::model_parameters() const {
 // the posterior features, the world model.
 torch::Tensor SensorAgent::reward_head_loss(const Batch& batch, const wm::WorldModelImpl::Loss& wl) {
   return 0.5 * (nn::mlp_forward(reward_head_, wl.observed.post_feat).squeeze(-1) - batch.rewards).pow(2).mean();
+}
+
+// Squared error of the pose the head reads from the posterior GRU states of the agent's rows,
+// over the steps whose pose is known (replays recorded before poses were have NaN ones); 0 when
+// the batch drew no such step.
+torch::Tensor SensorAgent::camera_head_loss(const Batch& batch, const wm::WorldModelImpl::Loss& wl) {
+  if (batch.first_pool_rows.empty()) return torch::zeros({});
+  const torch::Tensor rows = torch::tensor(batch.first_pool_rows, torch::kLong);
+  std::vector<torch::Tensor> deter;
+  for (const wm::State& part : wl.observed.post) deter.push_back(part.deter);
+  const torch::Tensor pred = nn::mlp_forward(camera_head_, torch::cat(deter, -1).index_select(0, rows));
+  const torch::Tensor target = batch.camera.index_select(0, rows);
+  const torch::Tensor known = target.isfinite().all(-1).to(torch::kFloat);
+  const torch::Tensor sq = (pred - torch::nan_to_num(target)).pow(2).sum(-1);
+  return 0.5 * (sq * known).sum() / known.sum().clamp_min(1);
 }
 
 // Returns the gradient norm before clipping.
@@ -203,6 +220,11 @@ Scalars SensorAgent::iteration(const TrainProgress& progress) {
     const torch::Tensor reward_loss = reward_head_loss(batch, wl);
     model_loss = model_loss + reward_loss;
     out["reward_loss"] = reward_loss.item<double>();
+  }
+  if (!camera_head_.is_empty()) {
+    const torch::Tensor camera_loss = camera_head_loss(batch, wl);
+    model_loss = model_loss + cfg_.camera_head * camera_loss;
+    out["camera_head_loss"] = camera_loss.item<double>();
   }
   if (progress.fault_nan_at_update == iterations_ + 1) model_loss = model_loss * std::numeric_limits<float>::quiet_NaN();  // run.fault_nan_at_update
   const auto model_params = model_parameters();

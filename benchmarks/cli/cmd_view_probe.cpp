@@ -115,10 +115,15 @@ void run_view_probe(const ViewProbeOptions& o) {
   };
   const std::vector<agents::Episode> at_expert = record(sim::kExpertView);
   std::vector<std::vector<double>> expert_scores;
-  for (const agents::Episode& ep : at_expert) expert_scores.push_back(scores_of(ep));
+  std::vector<double> all_expert_scores;
+  for (const agents::Episode& ep : at_expert) {
+    expert_scores.push_back(scores_of(ep));
+    all_expert_scores.insert(all_expert_scores.end(), expert_scores.back().begin(), expert_scores.back().end());
+  }
+  const double expert_mean = moments(all_expert_scores).mean;
 
   std::string csv = "env,method,checkpoint_env_steps,policy,vary,value,view,view_error,episodes,pairs,d_mean,d_std,logit_mean,"
-                    "imagine_steps,real_d_at_end,imagined_d_from_expert,expert_real_d_at_end,imagined_d_to_expert\n";
+                    "imagine_steps,real_d_at_end,imagined_d_from_expert,expert_real_d_at_end,imagined_d_to_expert,away_fraction,home_fraction\n";
   Series series, away, home;
   series.label = "D on real " + o.policy + " states from each view (mean +- std over step pairs)";
   away.label = "D after imagining the camera move from the expert view to it";
@@ -143,13 +148,22 @@ void run_view_probe(const ViewProbeOptions& o) {
       back_home.insert(back_home.end(), im_home.begin(), im_home.end());
     }
     const Moments m = moments(scores);
+    // How much of the real change in D the imagined camera move reproduces: away = the move from
+    // the expert view to this one (real: this view's D against the expert view's), home = the
+    // move back (real: the expert view's D against this one's). 1 = all of it, 0 = none, < 0 =
+    // the wrong way; empty where the real change is below the scores' resolution (the expert view).
+    auto fraction = [&](double imagined, double start, double real_end) {
+      return view == sim::kExpertView || std::abs(real_end - start) < 1e-3 ? std::string() : f4((imagined - start) / (real_end - start));
+    };
+    const std::string away_fraction = fraction(moments(from_expert).mean, expert_mean, real_end);
+    const std::string home_fraction = fraction(moments(back_home).mean, m.mean, expert_end);
     if (!o.quiet)
       std::fprintf(stderr, "view-probe %s %s=%g (%s): D %.4f +- %.4f; imagined from the expert view %.4f (real %.4f), to it %.4f (real %.4f)\n",
                    env.c_str(), o.vary.c_str(), sweep.values[k], spec.c_str(), m.mean, m.std, moments(from_expert).mean, real_end, moments(back_home).mean, expert_end);
     csv += env + "," + method + "," + std::to_string(ckpt_steps) + "," + o.policy + "," + o.vary + "," + fmt(sweep.values[k]) + "," + spec + "," +
            f4(sim::viewpoint_error(view)) + "," + std::to_string(o.episodes) + "," + std::to_string(scores.size()) + "," + f4(m.mean) + "," +
            f4(m.std) + "," + f4(m.logit) + "," + std::to_string(steps) + "," + f4(real_end) + "," + f4(moments(from_expert).mean) + "," + f4(expert_end) + "," +
-           f4(moments(back_home).mean) + "\n";
+           f4(moments(back_home).mean) + "," + away_fraction + "," + home_fraction + "\n";
     series.x.push_back(sweep.values[k]);
     series.y.push_back(m.mean);
     series.band.push_back(m.std);
