@@ -3,7 +3,7 @@
 # small preset, seed 0, one thread per run, two runs at a time): each round is one
 # scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
 # build/sensorbench at that commit). Resumable: rerun the same round after a kill.
-#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7)
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7; round 8 takes its variant: 8 camhead1)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=runs/camera-screen steps=20000
@@ -39,5 +39,22 @@ case ${1:?usage: $0 ROUND} in
          "$probe" view-probe --run "$dir" --vary $x --policy $p --episodes 2 --quiet --out "$out"
        done; done
      done ;;
+  # Round 8 (session 11): the camera head (agent.camera_head, a pose head on the GRU state) on top
+  # of combo2 at weights 1 and 100 (at 1 its loss is ~0.17 beside a reconstruction loss of ~11,300);
+  # the same 30k runs and probes as round 7 (results/camera/view-probe/camhead1/, .../camhead100/).
+  8) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67
+     c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
+     v=${2:?usage: $0 8 camhead1|camhead100}
+     case $v in camhead1) sets="--set agent.camera_head=1" ;;
+                camhead100) sets="--set agent.camera_head=100" ;;
+                *) echo "issue15-screen: unknown round-8 variant '$v'" >&2; exit 2 ;; esac
+     dir=runs/view-probe/cheetah-sensor-combo2-$v-d5a60e-20
+     resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
+     mkdir -p runs/view-probe
+     grep -qs '"finished"' "$dir/status.json" || { time "$b" train --method sensor --env cheetah --view d5a60e-20 --preset small \
+       --threads 1 --steps 30000 $c $sets --out "$dir" --quiet "${resume[@]}"; } >>"$dir.log" 2>&1
+     for p in expert random; do for x in d a e; do
+       "$probe" view-probe --run "$dir" --vary $x --policy $p --episodes 2 --quiet --out results/camera/view-probe/$v
+     done; done ;;
   *) echo "issue15-screen: unknown round '$1'" >&2; exit 2 ;;
 esac

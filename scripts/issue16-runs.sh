@@ -30,12 +30,14 @@ case $lane in
   # model-based family, batch 128 and lr 3e-4 for the pixel SAC core), in two lanes of about equal
   # cost. The cheetah dreamer run goes on from the preset screen's depth16 run (100k, the same
   # resolved config), copied in by `scripts/issue16-runs.sh COMMIT seed-calibration` before the
-  # lanes start. (The drq screen's runs cannot be extended: the SAC replay's capacity is the run's
+  # lanes start. disentangail-pixels is DisentanGAIL with its image learner (the issue's "its pixel
+  # learner too"; the report names a run by its directory). (The drq screen's runs cannot be extended: the SAC replay's capacity is the run's
   # env steps, and a resume refuses a replay saved with another.)
   calibration-a) c=runs/calibration
                  runs=("$c/cheetah/dreamer|dreamer|cheetah|300000|"
                        "$c/cheetah/dadac|dadac|cheetah|100000|"
                        "$c/cheetah/vmail|vmail|cheetah|100000|"
+                       "$c/cheetah/disentangail-pixels|disentangail|cheetah|100000|--set agent.learner=pixels"
                        "$c/walker/dreamer|dreamer|walker|300000|") ;;
   calibration-b) c=runs/calibration
                  runs=("$c/cheetah/drq|drq|cheetah|100000|"

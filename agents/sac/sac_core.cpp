@@ -221,6 +221,20 @@ torch::Tensor n_step_target(const torch::Tensor& rewards, const ReplayBatch& bat
   return ret + discount.unsqueeze(1) * next_value;
 }
 
+namespace {
+
+// Pearson correlation over a batch between the reward the method gave each transition and the
+// env's (task) reward for it: what an imitation reward tells the learner about the task
+// (1 for drq, whose reward is the env's); 0 where either is constant over the batch.
+double env_reward_correlation(const torch::Tensor& method, const torch::Tensor& env) {
+  const torch::Tensor x = method.to(torch::kDouble) - method.to(torch::kDouble).mean();
+  const torch::Tensor y = env.to(torch::kDouble) - env.to(torch::kDouble).mean();
+  const double sx = x.pow(2).sum().item<double>(), sy = y.pow(2).sum().item<double>();
+  return sx < 1e-12 || sy < 1e-12 ? 0.0 : (x * y).sum().item<double>() / std::sqrt(sx * sy);
+}
+
+}  // namespace
+
 Scalars SacCore::update(const ReplayBatch& batch, const RewardFn& reward_fn) {
   Nets& n = *nets_;
   const long B = batch.size();
@@ -268,7 +282,8 @@ Scalars SacCore::update(const ReplayBatch& batch, const RewardFn& reward_fn) {
           {"alpha", n.log_alpha.exp().item<double>()},
           {"entropy", -logp.mean().item<double>()},
           {"q_mean", q1.mean().item<double>()},
-          {"reward_mean", ((rewards * batch.reward_mask).sum() / batch.reward_mask.sum()).item<double>()}};
+          {"reward_mean", ((rewards * batch.reward_mask).sum() / batch.reward_mask.sum()).item<double>()},
+          {"reward_env_corr", env_reward_correlation(rewards.select(1, 0), replay_.rewards(batch.at(0)))}};
 }
 
 void SacCore::save(const fs::path& dir) const {

@@ -372,6 +372,46 @@ TEST(SacCore, SaveLoadResumesIdentically) {
   fs::remove_all(dir);
 }
 
+// reward_env_corr: the batch correlation of the method's reward with the env's, +1 for the env's
+// own reward, -1 for its negative, 0 for a constant one (what train.csv says of an imitation reward).
+TEST(SacCore, LogsTheCorrelationOfItsRewardWithTheEnvReward) {
+  SacConfig c;
+  c.conv_channels = 4;
+  c.conv_layers = 2;
+  c.feature_dims = 8;
+  c.hidden = {16};
+  c.batch_size = 16;
+  c.random_steps = 5;
+  c.update_after = 10;
+  c.replay_capacity = 200;
+  torch::manual_seed(6);
+  SacCore core(c, {.action_dims = 6, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
+  sim::Observation o;
+  o.image.width = o.image.height = 16;
+  o.image.rgb.assign(16 * 16 * 3, 7);
+  o.proprio = {0, 0};
+  core.begin_episode(o, false);
+  for (int t = 0; t < 40; ++t) {
+    const sim::Action a = core.act(o, false);
+    sim::Step s;
+    s.obs = o;
+    s.reward = t % 5;
+    s.truncated = t + 1 == 40;
+    core.observe(o, a, s);
+  }
+  ASSERT_TRUE(core.ready());
+  auto env_reward = [&core](double sign) {
+    return RewardFn([&core, sign](const ReplayBatch& b) {
+      std::vector<torch::Tensor> cols;
+      for (int i = 0; i < b.n; ++i) cols.push_back(sign * core.replay().rewards(b.at(i)));
+      return torch::stack(cols, 1);
+    });
+  };
+  EXPECT_NEAR(core.update(env_reward(1)).at("reward_env_corr"), 1.0, 1e-9);
+  EXPECT_NEAR(core.update(env_reward(-2)).at("reward_env_corr"), -1.0, 1e-9);
+  EXPECT_EQ(core.update([](const ReplayBatch& b) { return torch::full({b.size(), b.n}, 0.5); }).at("reward_env_corr"), 0.0);
+}
+
 TEST(SacConfig, RejectsUnknownKeysAndBadValues) {
   EXPECT_THROW(SacConfig::from_json({{"n_steps", 3}}), std::invalid_argument);
   EXPECT_THROW(SacConfig::from_json({{"input", "depth"}}), std::invalid_argument);
