@@ -65,7 +65,13 @@ case $lane in
                 runs=("$a/small|dadac|cheetah|40000|"
                       "$a/te8b128lr3|dadac|cheetah|40000|--set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4"
                       "$a/te4b128lr3|dadac|cheetah|40000|--set run.train_every=4 --set agent.sac.batch_size=128 --set agent.sac.actor_lr=3e-4 --set agent.sac.critic_lr=3e-4") ;;
-  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen)" >&2; exit 2 ;;
+  # Session 11: what TPIL's discriminator rewards (reward_env_corr in train.csv, from 40990f6), at
+  # 20k env steps: the `small` setting and without the domain head (review-model-free.md item 5:
+  # with no view gap the gradient reversal can only erase behaviour features).
+  tpil-screen) t=runs/tpil-screen/cheetah/tpil
+               runs=("$t/small|tpil|cheetah|20000|"
+                     "$t/dw0|tpil|cheetah|20000|--set agent.discriminator.domain_weight=0") ;;
+  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen, tpil-screen)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"
