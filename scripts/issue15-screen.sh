@@ -45,8 +45,9 @@ case ${1:?usage: $0 ROUND} in
   # camhead1-camnoise05 adds camera exploration noise 0.5 (session 11's last screen).
   8) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     v=${2:?usage: $0 8 camhead1|camhead100|camhead1-camnoise05}
+     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05}
      case $v in camhead1) sets="--set agent.camera_head=1" ;;
+                camhead10) sets="--set agent.camera_head=10" ;;
                 camhead100) sets="--set agent.camera_head=100" ;;
                 camhead1-camnoise05) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise=0.5" ;;
                 *) echo "issue15-screen: unknown round-8 variant '$v'" >&2; exit 2 ;; esac
