@@ -353,6 +353,14 @@ TEST(SensorAgent, PrefillSweepHoldsOneCameraActionPerAxisThenStops) {
   EXPECT_GT(first_actions.size(), 4u);
 }
 
+// Sums of a logged loss over the first and the last five iterations (the targets move as the
+// world model trains, so single iterations are too noisy to compare).
+std::pair<double, double> first_and_last_five(const std::string& key, const std::vector<agents::Scalars>& steps) {
+  double first = 0, last = 0;
+  for (int i = 0; i < 5; ++i) first += steps[i].at(key), last += steps[steps.size() - 1 - i].at(key);
+  return {first, last};
+}
+
 // pessimism > 0: the prior ensemble trains on the replayed posteriors (its loss falls on fixed
 // data), and the spread it charges the imagined steps is logged; 0 builds no ensemble at all.
 TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
@@ -365,8 +373,7 @@ TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
   const auto steps = agents::sensor_iterations(ctx, 30);
   ASSERT_TRUE(steps.front().count("prior_loss") && steps.front().count("prior_spread_imagined"));
   // The targets move as the world model trains, so compare the first and last five updates.
-  double first = 0, last = 0;
-  for (int i = 0; i < 5; ++i) first += steps[i].at("prior_loss"), last += steps[steps.size() - 1 - i].at("prior_loss");
+  const auto [first, last] = first_and_last_five("prior_loss", steps);
   EXPECT_LT(last, first);
   EXPECT_GT(steps.back().at("prior_spread_imagined"), 0.0);
   ctx.config["pessimism"] = 0.0;
@@ -386,8 +393,7 @@ TEST(SensorAgent, CameraHeadLearnsThePoseFromTheDeterministicState) {
   torch::manual_seed(13);
   const auto steps = agents::sensor_iterations(ctx, 40);
   ASSERT_TRUE(steps.front().count("camera_head_loss"));
-  double first = 0, last = 0;
-  for (int i = 0; i < 5; ++i) first += steps[i].at("camera_head_loss"), last += steps[steps.size() - 1 - i].at("camera_head_loss");
+  const auto [first, last] = first_and_last_five("camera_head_loss", steps);
   EXPECT_LT(last, 0.7 * first);
   auto reach = agents::sensor_gradient_reach(ctx);
   for (const char* g : {"camera_head", "rssm", "encoder"}) EXPECT_TRUE(reach["world_model"][g]) << g;
@@ -408,8 +414,7 @@ TEST(SensorAgent, DreamerRewardHeadLearnsTheEnvRewardWithoutADiscriminator) {
   torch::manual_seed(5);
   const auto steps = agents::sensor_iterations(ctx, 40);
   ASSERT_TRUE(steps.front().count("reward_loss"));
-  double first = 0, last = 0;
-  for (int i = 0; i < 5; ++i) first += steps[i].at("reward_loss"), last += steps[steps.size() - 1 - i].at("reward_loss");
+  const auto [first, last] = first_and_last_five("reward_loss", steps);
   EXPECT_LT(last, 0.7 * first);  // synthetic reward: the first action that led to the step
   for (const char* d : {"d_loss", "d_expert", "d_imagined", "gp", "eps", "reward_head_std"}) EXPECT_FALSE(steps.back().count(d)) << d;
   EXPECT_EQ(steps.back().at("discriminator_ms"), 0.0);

@@ -302,18 +302,24 @@ TEST(Replay, DatasetActionsAreTheOnesTakenAtEachObservation) {
   for (long i = 0; i < 200; ++i) EXPECT_NE(r.steps_in_episode(s.narrow(0, i, 1))[0].item<long>(), 0);
 }
 
-// A tiny pixel core: save after some updates, keep going; a core loaded from the save must
-// produce the same losses and actions (everything, RNG states included, is in the checkpoint).
-TEST(SacCore, SaveLoadResumesIdentically) {
+// A pixel core small enough for unit tests: ready after 10 agent steps.
+SacConfig tiny_pixel_config(int batch_size) {
   SacConfig c;
   c.conv_channels = 4;
   c.conv_layers = 2;
   c.feature_dims = 8;
   c.hidden = {16};
-  c.batch_size = 8;
+  c.batch_size = batch_size;
   c.random_steps = 5;
   c.update_after = 10;
   c.replay_capacity = 200;
+  return c;
+}
+
+// A tiny pixel core: save after some updates, keep going; a core loaded from the save must
+// produce the same losses and actions (everything, RNG states included, is in the checkpoint).
+TEST(SacCore, SaveLoadResumesIdentically) {
+  const SacConfig c = tiny_pixel_config(8);
   const CoreSpec spec{.action_dims = 9, .proprio_dims = 2, .image_size = 16, .max_stack = 3};
   auto obs_at = [](int t) {
     sim::Observation o;
@@ -375,15 +381,7 @@ TEST(SacCore, SaveLoadResumesIdentically) {
 // reward_env_corr: the batch correlation of the method's reward with the env's, +1 for the env's
 // own reward, -1 for its negative, 0 for a constant one (what train.csv says of an imitation reward).
 TEST(SacCore, LogsTheCorrelationOfItsRewardWithTheEnvReward) {
-  SacConfig c;
-  c.conv_channels = 4;
-  c.conv_layers = 2;
-  c.feature_dims = 8;
-  c.hidden = {16};
-  c.batch_size = 16;
-  c.random_steps = 5;
-  c.update_after = 10;
-  c.replay_capacity = 200;
+  const SacConfig c = tiny_pixel_config(16);
   torch::manual_seed(6);
   SacCore core(c, {.action_dims = 6, .proprio_dims = 2, .image_size = 16, .max_stack = 3}, 3);
   sim::Observation o;
