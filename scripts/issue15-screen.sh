@@ -42,14 +42,17 @@ case ${1:?usage: $0 ROUND} in
   # Round 8 (session 11): the camera head (agent.camera_head, a pose head on the GRU state) on top
   # of combo2 at weights 1 and 100 (at 1 its loss is ~0.17 beside a reconstruction loss of ~11,300);
   # the same 30k runs and probes as round 7 (results/camera/view-probe/camhead1/, .../camhead100/);
-  # camhead1-camnoise05 adds camera exploration noise 0.5 (session 11's last screen).
+  # camhead1-camnoise05 adds camera exploration noise 0.5 (session 11's last screen);
+  # camhead1-bound1 bounds the camera actions' pre-tanh mean at 1 (session 12: the cameras that
+  # miss park at range ends, where a mean bound of 5 leaves tanh no slope to come back on).
   8) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05}
+     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1}
      case $v in camhead1) sets="--set agent.camera_head=1" ;;
                 camhead10) sets="--set agent.camera_head=10" ;;
                 camhead100) sets="--set agent.camera_head=100" ;;
                 camhead1-camnoise05) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise=0.5" ;;
+                camhead1-bound1) sets="--set agent.camera_head=1 --set agent.sensor_mean_bound=1" ;;
                 *) echo "issue15-screen: unknown round-8 variant '$v'" >&2; exit 2 ;; esac
      dir=runs/view-probe/cheetah-sensor-combo2-$v-d5a60e-20
      resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
