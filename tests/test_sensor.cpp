@@ -300,6 +300,18 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
     }
     return std::sqrt(sum_sq / 60);
   };
+  // RMS of one camera axis's sampled actions (policy std 1e-3, so the noise is what moves it).
+  const auto camera_axis_spread = [&](const std::string& method, const nlohmann::json& extra, int axis) {
+    agents::LearnerContext ctx = smoke_context(method);
+    ctx.config["prefill"] = 0;
+    ctx.config["sensor_init_std"] = 1e-3;
+    ctx.config.merge_patch(extra);
+    auto learner = bench::find_method(method).make(ctx);
+    learner->begin_episode(obs, false);
+    double sum_sq = 0;
+    for (int t = 0; t < 40; ++t) sum_sq += std::pow(learner->act(obs, false).sensor[axis], 2);
+    return std::sqrt(sum_sq / 40);
+  };
   for (const char* method : {"sensor", "vmail-as"}) {
     SCOPED_TRACE(method);
     EXPECT_EQ(camera_action_spread(method, 0.1, true), 0.0);
@@ -311,6 +323,13 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
     // 0.5 dominates it; the motor noise does not touch the camera.
     EXPECT_LT(camera_action_spread(method, 1e-3, false, {{"sensor_expl_noise", 0.0}, {"expl_noise", 0.5}}), 0.01);
     EXPECT_GT(camera_action_spread(method, 1e-3, false, {{"sensor_expl_noise", 0.5}, {"expl_noise", 0.0}}), 0.3);
+    // Per axis (d, a, e): noise on the angles only leaves the distance action still.
+    const nlohmann::json angles_only = {{"sensor_expl_noise", 0.5}, {"sensor_expl_noise_axes", {0.0, 0.5, 0.5}}, {"expl_noise", 0.0}};
+    EXPECT_LT(camera_axis_spread(method, angles_only, 0), 0.01);
+    EXPECT_GT(camera_axis_spread(method, angles_only, 1), 0.3);
+    EXPECT_GT(camera_axis_spread(method, angles_only, 2), 0.3);
+    EXPECT_THROW(camera_axis_spread(method, {{"sensor_expl_noise_axes", {0.5, 0.5}}}, 0), std::invalid_argument);
+    EXPECT_THROW(camera_axis_spread(method, {{"sensor_expl_noise_axes", {0.5, -0.1, 0.5}}}, 0), std::invalid_argument);
     // The prefill's camera actions scale with prefill_sensor_scale (0: the camera stays still).
     EXPECT_EQ(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 0.0}}), 0.0);
     EXPECT_GT(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 1.0}}), 0.4);

@@ -68,6 +68,8 @@ SensorAgent::SensorAgent(const LearnerContext& ctx)
   if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);
   noise_scale_ = torch::full({1, 9}, cfg_.expl_noise);
   noise_scale_.narrow(1, 6, 3).fill_(cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise);
+  for (std::size_t i = 0; i < cfg_.sensor_expl_noise_axes.size(); ++i) noise_scale_[0][6 + static_cast<long>(i)] = cfg_.sensor_expl_noise_axes[i];
+  any_noise_ = noise_scale_.max().item<double>() > 0;
 }
 
 void SensorAgent::begin_episode(const sim::Observation& first, bool eval) {
@@ -109,10 +111,7 @@ sim::Action SensorAgent::act(const sim::Observation& obs, bool deterministic) {
   const torch::Tensor embed = model_->encoder->forward(wm::preprocess(pixels));
   state_ = model_->posterior_step(state_, prev_action_, embed, /*sample=*/!deterministic);
   torch::Tensor action = policy_->forward(state_.feat(), deterministic, deterministic && cfg_.sensor_eval == "sample");
-  if (!deterministic) {
-    const double sensor_noise = cfg_.sensor_expl_noise < 0 ? cfg_.expl_noise : cfg_.sensor_expl_noise;
-    if (cfg_.expl_noise > 0 || sensor_noise > 0) action = (action + noise_scale_ * torch::randn_like(action)).clamp(-1, 1);
-  }
+  if (!deterministic && any_noise_) action = (action + noise_scale_ * torch::randn_like(action)).clamp(-1, 1);
   if (!cfg_.active_sensing) action.narrow(-1, 6, 3).zero_();
   prev_action_ = action;
   const float* p = action.data_ptr<float>();

@@ -173,6 +173,7 @@ class SensorAgent final : public Learner {
   wm::LatentState state_;
   torch::Tensor prev_action_;
   torch::Tensor noise_scale_;  // [1, 9]: exploration noise per action dimension
+  bool any_noise_ = false;
   std::array<double, 3> sweep_action_{};  // agent.prefill_sensor = sweep: this episode's camera action per axis
   std::array<int, 3> sweep_steps_left_{};  // and for how many more agent steps it is held
   long env_steps_seen_ = 0, iterations_ = 0;

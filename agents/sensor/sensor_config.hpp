@@ -60,6 +60,9 @@ struct SensorConfig {
   double prefill_sensor_scale = 1.0;
   // Exploration noise on the camera dimensions; < 0: the same as expl_noise (on the motor ones).
   double sensor_expl_noise = -1.0;
+  // Per camera axis (d, a, e), overriding sensor_expl_noise when given: noise teaches the world
+  // model the angles' effect but washed out the distance's (issue 15), so the axes can differ.
+  std::vector<double> sensor_expl_noise_axes{};
   // Which action dimensions D sees next to the latent feature: "all" = concat(a^z, a^c) with
   // the expert's camera actions 0 (the paper: D judges (s, a) pairs and its proof uses
   // pi_E^c(a^c|c) = 1 at a^c = 0, so D penalises needless camera motion), "motor" = a^z only.
@@ -121,6 +124,9 @@ struct SensorConfig {
       throw std::invalid_argument("config key 'agent.prefill_sweep_steps' must be 3 integers >= 0");
     if (decoupled && !separate_actors) throw std::invalid_argument("agent.decoupled needs agent.separate_actors");
     if (!(sensor_init_std >= 0)) throw std::invalid_argument("config key 'agent.sensor_init_std' must be >= 0");
+    if (!sensor_expl_noise_axes.empty() &&
+        (sensor_expl_noise_axes.size() != 3 || !(*std::min_element(sensor_expl_noise_axes.begin(), sensor_expl_noise_axes.end()) >= 0)))
+      throw std::invalid_argument("config key 'agent.sensor_expl_noise_axes' must be empty or 3 numbers >= 0 (d, a, e)");
     if (!(sensor_mean_bound > 0)) throw std::invalid_argument("config key 'agent.sensor_mean_bound' must be > 0");
     if (return_k < 1 || horizon < 1) throw std::invalid_argument("agent.horizon and agent.return_k must be positive");
     if (disc_action != "all" && disc_action != "motor") throw std::invalid_argument("config key 'agent.disc_action' must be all or motor");
@@ -140,7 +146,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, se
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
                                    disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
-                                   prefill_sensor_scale, sensor_expl_noise, gp_mix, actor_input_grad, return_kind, lambda,
+                                   prefill_sensor_scale, sensor_expl_noise, sensor_expl_noise_axes, gp_mix, actor_input_grad, return_kind, lambda,
                                    target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads,
                                    reward_source, reward_units, reward_layers, camera_head)
 

@@ -35,8 +35,17 @@ struct DadacConfig {
   std::vector<int> disc_hidden{1024, 1024};
   double disc_lr = 1e-4, gp_lambda = 10.0;
   int expert_batch = 128;             // expert stacks per D step, matched by as many agent ones
+  // Demo episodes kept out of D's training (the last ones of the file): D's logit on a fixed
+  // sample of them (disc_heldout_logit) beside the same on training demos (disc_train_demo_logit)
+  // tells a D that memorised its demos from one that rates unseen expert frames as expert.
+  int heldout_demos = 0;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(DadacConfig, sac, active_camera, disc_features, disc_hidden, disc_lr, gp_lambda, expert_batch)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(DadacConfig, sac, active_camera, disc_features, disc_hidden, disc_lr, gp_lambda, expert_batch, heldout_demos)
+
+// Stacks per probe set (held-out and training demos): the probe runs every update (a function
+// of the current D alone, so a resumed run logs what an uninterrupted one does), at about a
+// quarter of a D step's cost, and only when heldout_demos > 0.
+constexpr int kProbeStacks = 64;
 
 agents::sac::SacConfig default_sac() {
   agents::sac::SacConfig c;  // the core's defaults are already DAC's
@@ -62,6 +71,7 @@ class Dadac final : public agents::Learner {
     if (core_.config().input != "pixels") throw std::invalid_argument("config key 'agent.sac.input': DA-DAC learns from pixels");
     if (cfg_.expert_batch < 1 || cfg_.expert_batch > core_.config().batch_size)
       throw std::invalid_argument("config key 'agent.expert_batch' must be in [1, agent.sac.batch_size]");
+    if (cfg_.heldout_demos < 0) throw std::invalid_argument("config key 'agent.heldout_demos' must be >= 0");
     if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos);  // evaluation alone needs no data
   }
 
@@ -72,15 +82,43 @@ class Dadac final : public agents::Learner {
             .max_stack = 0};
   }
 
-  void load_expert(const fs::path& file) {
-    const agents::Dataset ds = agents::read_dataset(file);
+  std::unique_ptr<agents::sac::Replay> demo_replay(const agents::Dataset& ds) const {
     long obs = 0;
     for (const auto& ep : ds.episodes) obs += static_cast<long>(ep.actions.size());
     const agents::sac::ReplaySpec& s = core_.replay().spec();
-    expert_ = std::make_unique<agents::sac::Replay>(
+    auto replay = std::make_unique<agents::sac::Replay>(
         agents::sac::ReplaySpec{.capacity = std::max(obs, 2L), .image_size = s.image_size, .proprio_dims = s.proprio_dims, .action_dims = s.action_dims,
                            .max_stack = s.max_stack});
-    expert_->add_dataset(ds);
+    replay->add_dataset(ds);
+    return replay;
+  }
+
+  void load_expert(const fs::path& file) {
+    agents::Dataset ds = agents::read_dataset(file);
+    const int held = cfg_.heldout_demos;
+    if (held > 0) {
+      if (held >= static_cast<int>(ds.episodes.size()))
+        throw std::invalid_argument("config key 'agent.heldout_demos' must leave D at least one of the " + std::to_string(ds.episodes.size()) +
+                                    " demo episodes");
+      agents::Dataset heldout = ds;
+      heldout.episodes.erase(heldout.episodes.begin(), heldout.episodes.end() - held);
+      ds.episodes.resize(ds.episodes.size() - held);
+      heldout_ = demo_replay(heldout);
+      // Fixed probe samples (their own generator: the training stream stays what it is without them).
+      sim::Rng probe_rng(0x5eed);
+      heldout_pos_ = heldout_->sample_positions(kProbeStacks, probe_rng, 1);
+      expert_ = demo_replay(ds);
+      train_demo_pos_ = expert_->sample_positions(kProbeStacks, probe_rng, 1);
+      return;
+    }
+    expert_ = demo_replay(ds);
+  }
+
+  // D's mean logit on the fixed held-out and training-demo samples, unaugmented (as the reward).
+  void probe_heldout() {
+    torch::NoGradGuard no_grad;
+    heldout_logit_ = disc_->forward(dadac::disc_inputs(core_, *heldout_, heldout_pos_, false)).mean().item<double>();
+    train_demo_logit_ = disc_->forward(dadac::disc_inputs(core_, *expert_, train_demo_pos_, false)).mean().item<double>();
   }
 
   void begin_episode(const sim::Observation& first, bool eval) override { core_.begin_episode(first, eval); }
@@ -123,6 +161,11 @@ class Dadac final : public agents::Learner {
       s["disc_gp"] = loss.gp.item<double>();
       s["disc_expert_logit"] = loss.expert_logit.mean().item<double>();
       s["disc_agent_logit"] = loss.policy_logit.mean().item<double>();
+      if (heldout_) {
+        probe_heldout();
+        s["disc_heldout_logit"] = heldout_logit_;
+        s["disc_train_demo_logit"] = train_demo_logit_;
+      }
       for (const auto& [k, v] : s) sum[k] += v;
     }
     for (auto& [k, v] : sum) v /= updates;
@@ -148,6 +191,10 @@ class Dadac final : public agents::Learner {
   dadac::Discriminator disc_;
   torch::optim::Adam disc_opt_;
   std::unique_ptr<agents::sac::Replay> expert_;
+  // heldout_demos > 0: the held-out demos and the probe's fixed samples.
+  std::unique_ptr<agents::sac::Replay> heldout_;
+  torch::Tensor heldout_pos_, train_demo_pos_;
+  double heldout_logit_ = 0, train_demo_logit_ = 0;
 };
 
 agents::MethodInfo make_method(bool active_camera) {

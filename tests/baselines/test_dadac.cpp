@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
+
 #include "agents/sac/sac_core.hpp"
 #include "baselines/dadac/discriminator.hpp"
 #include "benchmarks/harness/config.hpp"
@@ -120,5 +122,39 @@ TEST(DadacLearner, CheckpointRoundTripContinuesIdentically) {
     const nlohmann::json cfg = sb::bench::resolve_config(sb::bench::find_method(method), "cheetah", "d5a60e-20", 0, "smoke", {});
     sb::test::expect_checkpoint_round_trip(cfg, {dir / "random.h5", {}, {}}, dir / (std::string("ck-") + method));
   }
+  std::filesystem::remove_all(dir);
+}
+
+// agent.heldout_demos: the last demo episodes stay out of D's training and are probed every
+// update beside training demos; the probe is a function of the current D, so a resumed run logs
+// what an uninterrupted one does; D must keep at least one demo episode.
+TEST(DadacLearner, HeldOutDemosAreProbedAndResumeExactly) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("sb-dadac-heldout-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  sb::test::record_random_demos("cheetah", dir / "random.h5");  // 2 episodes
+  const sb::agents::DataPaths data{dir / "random.h5", {}, {}};
+  const auto& method = sb::bench::find_method("dadac");
+  const nlohmann::json held = sb::bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {"agent.heldout_demos=1"});
+  {
+    auto learner = sb::bench::make_learner(held, data, {});
+    sb::sim::Env env(sb::bench::make_env_config(held, method.needs));
+    for (int e = 0; e < 2; ++e) sb::bench::collect_episode(*learner, env, e);
+    const sb::agents::Scalars s = learner->train(2, {200, 400});
+    ASSERT_TRUE(s.count("disc_heldout_logit") && s.count("disc_train_demo_logit"));
+    EXPECT_TRUE(std::isfinite(s.at("disc_heldout_logit")) && std::isfinite(s.at("disc_train_demo_logit")));
+    EXPECT_NE(s.at("disc_heldout_logit"), s.at("disc_train_demo_logit"));  // different frames
+  }
+  sb::test::expect_checkpoint_round_trip(held, data, dir / "ck");
+  const nlohmann::json plain = sb::bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {});
+  {
+    auto learner = sb::bench::make_learner(plain, data, {});
+    sb::sim::Env env(sb::bench::make_env_config(plain, method.needs));
+    for (int e = 0; e < 2; ++e) sb::bench::collect_episode(*learner, env, e);
+    EXPECT_FALSE(learner->train(1, {200, 400}).count("disc_heldout_logit"));
+  }
+  EXPECT_THROW(sb::bench::make_learner(sb::bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {"agent.heldout_demos=2"}), data, {}),
+               std::invalid_argument);
+  EXPECT_THROW(sb::bench::make_learner(sb::bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {"agent.heldout_demos=-1"}), data, {}),
+               std::invalid_argument);
   std::filesystem::remove_all(dir);
 }
