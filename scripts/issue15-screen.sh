@@ -3,7 +3,7 @@
 # small preset, seed 0, one thread per run, two runs at a time): each round is one
 # scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
 # build/sensorbench at that commit). Resumable: rerun the same round after a kill.
-#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7; round 8 takes its variant: 8 camhead1)
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7; rounds 8 and 9 take a variant: 8 camhead1)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=runs/camera-screen steps=20000
@@ -45,14 +45,22 @@ case ${1:?usage: $0 ROUND} in
   # camhead1-camnoise05 adds camera exploration noise 0.5 (session 11's last screen);
   # camhead1-bound1 bounds the camera actions' pre-tanh mean at 1 (session 12: the cameras that
   # miss park at range ends, where a mean bound of 5 leaves tanh no slope to come back on).
-  8) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
+  # Round 9 (session 12): the same protocol with binary 5395550 (per-axis camera noise; trains
+  # every round-8 variant identically): camhead1-axisnoise = noise 0.5 on a and e, 0.1 on d;
+  # camhead1-dstep02 = a 5x smaller distance step (0.2 m per unit action: the cameras that come
+  # home miss on d, which moves 10% of its range per step against 0.6-1.1% for a and e), the
+  # prefill's d sweep 5x longer so that it covers the same box.
+  8|9) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
+     [[ $1 == 9 ]] && b=/work/bin/sensorbench-5395550 probe=/work/bin/sensorbench-5395550
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1}
+     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1 or $0 9 camhead1-axisnoise|camhead1-dstep02}
      case $v in camhead1) sets="--set agent.camera_head=1" ;;
                 camhead10) sets="--set agent.camera_head=10" ;;
                 camhead100) sets="--set agent.camera_head=100" ;;
                 camhead1-camnoise05) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise=0.5" ;;
                 camhead1-bound1) sets="--set agent.camera_head=1 --set agent.sensor_mean_bound=1" ;;
+                camhead1-axisnoise) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise_axes=[0.1,0.5,0.5]" ;;
+                camhead1-dstep02) sets="--set agent.camera_head=1 --set sim.sensor_scale=[0.2,1,1] --set agent.prefill_sweep_steps=[25,90,45]" ;;
                 *) echo "issue15-screen: unknown round-8 variant '$v'" >&2; exit 2 ;; esac
      dir=runs/view-probe/cheetah-sensor-combo2-$v-d5a60e-20
      resume=(); [[ -f $dir/config.json ]] && resume=(--resume)

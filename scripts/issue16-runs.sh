@@ -71,7 +71,11 @@ case $lane in
   tpil-screen) t=runs/tpil-screen/cheetah/tpil
                runs=("$t/small|tpil|cheetah|20000|"
                      "$t/dw0|tpil|cheetah|20000|--set agent.discriminator.domain_weight=0") ;;
-  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen, tpil-screen)" >&2; exit 2 ;;
+  # Session 12: does DA-DAC's D rate unseen expert frames as expert? heldout1 keeps the last demo
+  # out of D and logs D's logit on it (disc_heldout_logit) beside training demos' (from 5395550).
+  dadac-probe) a=runs/dadac-probe/cheetah/dadac
+               runs=("$a/heldout1|dadac|cheetah|20000|--set agent.heldout_demos=1") ;;
+  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen, tpil-screen, dadac-probe)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"
