@@ -7,10 +7,15 @@
 #   combo2-camhead1  (session 11) the same switches at 1x updates plus the camera head
 #                    (agent.camera_head=1), the best of the view-probe screens at 30k
 # Resumable: rerun the same command after a kill; finished runs are not retrained.
-#   scripts/issue15-study.sh COMMIT [VARIANT]     (VARIANT: combo2-upd200, the default, or combo2-camhead1)
+#   scripts/issue15-study.sh COMMIT [VARIANT [ENV STEPS]]
+#     VARIANT: combo2-upd200 (the default) or combo2-camhead1; ENV and STEPS (default cheetah
+#     50000) other than those train fresh runs under runs/camera-study-<STEPS/1000>k and write
+#     results/camera/study-<VARIANT>-<ENV>-<STEPS/1000>k (session 12: item 4's 100k study of
+#     combo2-camhead1, the candidate default, on both envs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=/work/bin/sensorbench-${1:?usage: $0 COMMIT [VARIANT]}
+bin=/work/bin/sensorbench-${1:?usage: $0 COMMIT [VARIANT [ENV STEPS]]}
+env=${3:-cheetah} steps=${4:-50000} name=camera-study
 [[ -x $bin ]] || { echo "issue15-study: no pinned binary $bin" >&2; exit 2; }
 export OMP_WAIT_POLICY=PASSIVE
 combo2="agent.reward=logit|agent.return_kind=lambda|agent.target_critic_every=100|agent.prefill_sensor=sweep"
@@ -19,6 +24,11 @@ case ${2:-combo2-upd200} in
   combo2-camhead1) variant="combo2-camhead1|$combo2|agent.camera_head=1" out=results/camera/study-camhead1 ;;
   *) echo "issue15-study: unknown variant '$2'" >&2; exit 2 ;;
 esac
-nice -n "${NICE:-5}" "$bin" camera-study --env cheetah --steps 50000 --variant "$variant" \
+[[ $env == cheetah || $env == walker ]] || { echo "issue15-study: ENV must be cheetah or walker" >&2; exit 2; }
+[[ $steps =~ ^[1-9][0-9]*000$ ]] || { echo "issue15-study: STEPS must be a whole number of thousands" >&2; exit 2; }
+if [[ $env != cheetah || $steps != 50000 ]]; then
+  name=camera-study-$((steps / 1000))k out=results/camera/study-${variant%%|*}-$env-$((steps / 1000))k
+fi
+nice -n "${NICE:-5}" "$bin" camera-study --env "$env" --steps "$steps" --variant "$variant" \
   --train-views d5a60e-20,d1a120e-30 --test-views hard --sensor-eval mode,sample --episodes 3 \
-  --jobs 2 --threads 1 --name camera-study --runs runs --out "$out"
+  --jobs 2 --threads 1 --name "$name" --runs runs --out "$out"
