@@ -49,6 +49,10 @@ struct TpilConfig {
   std::string reward = "logit";
   std::string reward_frames = "past";
   double gp_lambda = 10.0;     // WGAN-GP on the class logit between expert and agent pairs (DAC's lambda)
+  // Demo episodes kept out of D's training (the last ones of the file): each D step also logs
+  // D's mean class logit on a fixed sample of their pairs (disc_heldout_logit) beside the same on
+  // training demos (disc_train_demo_logit) and the agent's pairs of its batch (disc_agent_logit).
+  int heldout_demos = 0;
 
   static TpilConfig from_json(const json& j) {
     TpilConfig c;
@@ -66,6 +70,8 @@ struct TpilConfig {
     c.reward = j.value("reward", c.reward);
     c.reward_frames = j.value("reward_frames", c.reward_frames);
     c.gp_lambda = d.value("gp_lambda", c.gp_lambda);
+    c.heldout_demos = j.value("heldout_demos", c.heldout_demos);
+    if (c.heldout_demos < 0) throw std::invalid_argument("config key 'agent.heldout_demos' must be >= 0");
     if (c.reward != "prob" && c.reward != "logit" && c.reward != "neg_log_novice")
       throw std::invalid_argument("config key 'agent.reward' must be prob, logit or neg_log_novice");
     if (c.reward_frames != "future" && c.reward_frames != "past") throw std::invalid_argument("config key 'agent.reward_frames' must be future or past");
@@ -88,13 +94,14 @@ struct TpilConfig {
             {"offset", offset},
             {"novice_window", novice_window},
             {"reward", reward},
-            {"reward_frames", reward_frames}};
+            {"reward_frames", reward_frames},
+            {"heldout_demos", heldout_demos}};
   }
 };
 
-// A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions).
-std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env, int max_stack) {
-  const agents::Dataset ds = agents::read_dataset(file);
+// A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions); `file`
+// names the dataset in errors.
+std::unique_ptr<agents::sac::Replay> frames_replay(const agents::Dataset& ds, const fs::path& file, const agents::EnvSpec& env, int max_stack) {
   long observations = 0;
   for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
   auto replay = std::make_unique<agents::sac::Replay>(
@@ -106,6 +113,11 @@ std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const age
   }
   return replay;
 }
+std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env, int max_stack) {
+  return frames_replay(agents::read_dataset(file), file, env, max_stack);
+}
+
+constexpr int kProbePairs = 64;  // per held-out probe set
 
 class Tpil final : public agents::Learner {
  public:
@@ -117,7 +129,7 @@ class Tpil final : public agents::Learner {
         disc_(cfg_.disc, ctx.env.image_size),
         disc_opt_(disc_->parameters(), torch::optim::AdamOptions(cfg_.disc_lr)) {
     // Evaluation alone needs no data; train() refuses to run without it.
-    if (!ctx.data.expert_demos.empty()) expert_ = load_frames(ctx.data.expert_demos, ctx.env, cfg_.offset + 1);
+    if (!ctx.data.expert_demos.empty()) load_expert(ctx.data.expert_demos, ctx.env);
     if (!ctx.data.prior_expert_view.empty()) failure_ = load_frames(ctx.data.prior_expert_view, ctx.env, cfg_.offset + 1);
   }
 
@@ -184,6 +196,33 @@ class Tpil final : public agents::Learner {
     for (const auto& [k, v] : s) sum[k] += v;
   }
 
+  void load_expert(const fs::path& file, const agents::EnvSpec& env) {
+    agents::Dataset ds = agents::read_dataset(file);
+    const int held = cfg_.heldout_demos;
+    if (held == 0) {
+      expert_ = frames_replay(ds, file, env, cfg_.offset + 1);
+      return;
+    }
+    if (held >= static_cast<int>(ds.episodes.size()))
+      throw std::invalid_argument("config key 'agent.heldout_demos' must leave D at least one of the " + std::to_string(ds.episodes.size()) +
+                                  " demo episodes");
+    agents::Dataset heldout = ds;
+    heldout.episodes.erase(heldout.episodes.begin(), heldout.episodes.end() - held);
+    ds.episodes.resize(ds.episodes.size() - held);
+    expert_ = frames_replay(ds, file, env, cfg_.offset + 1);
+    heldout_ = frames_replay(heldout, file, env, cfg_.offset + 1);
+    // Fixed probe samples (their own generator: the training stream stays what it is without them).
+    sim::Rng probe_rng(0x5eed);
+    heldout_pos_ = heldout_->sample_positions(kProbePairs, probe_rng, 1);
+    train_demo_pos_ = expert_->sample_positions(kProbePairs, probe_rng, 1);
+  }
+
+  // D's mean class logit on a set of pairs (no graph).
+  double mean_logit(const agents::sac::Replay& replay, const torch::Tensor& pos) {
+    const auto [t, k] = pairs_at(replay, pos, cfg_.offset, cfg_.reward_frames);
+    return disc_->pair_reward(t, k, "logit").mean().item<double>();
+  }
+
   // `recorded_` mirrors the replay's logical end (the core does not expose it); while the ring
   // has not wrapped the two must agree.
   void check_recorded() const {
@@ -222,12 +261,18 @@ class Tpil final : public agents::Learner {
       const long m = std::min(n_expert, n_novice);
       gp = class_gradient_penalty(disc_, e_t.narrow(0, 0, m), e_k.narrow(0, 0, m), p_t.narrow(0, 0, m), p_k.narrow(0, 0, m), cfg_.gp_lambda);
     }
+    // What D says about each source (from the batch it trains on, before the step).
+    agents::Scalars probe;
+    if (heldout_) {
+      probe = {{"disc_heldout_logit", mean_logit(*heldout_, heldout_pos_)},
+               {"disc_train_demo_logit", mean_logit(*expert_, train_demo_pos_)},
+               {"disc_agent_logit", disc_->pair_reward(p_t, p_k, "logit").mean().item<double>()}};
+    }
     disc_opt_.zero_grad();
     (loss.total + gp).backward();
     disc_opt_.step();
-    // What D says about each source (from the batch it just trained on, before the step).
     const torch::Tensor p = torch::softmax(loss.class_logits, 1).select(1, kExpert);
-    return {{"d_loss", loss.total.item<double>()},
+    agents::Scalars out = {{"d_loss", loss.total.item<double>()},
             {"d_gp", gp.item<double>()},
             {"d_class_ce", loss.class_ce.item<double>()},
             {"d_domain_ce", loss.domain_ce.item<double>()},
@@ -236,6 +281,8 @@ class Tpil final : public agents::Learner {
             {"d_p_expert", p.narrow(0, 0, n_expert).mean().item<double>()},
             {"d_p_novice", p.narrow(0, n_expert, n_novice).mean().item<double>()},
             {"d_p_failure", p.narrow(0, n_expert + n_novice, n_failure).mean().item<double>()}};
+    out.insert(probe.begin(), probe.end());
+    return out;
   }
 
   TpilConfig cfg_;
@@ -243,6 +290,8 @@ class Tpil final : public agents::Learner {
   FramePairDiscriminator disc_;
   torch::optim::Adam disc_opt_;
   std::unique_ptr<agents::sac::Replay> expert_, failure_;  // expert success, expert-view random policy
+  std::unique_ptr<agents::sac::Replay> heldout_;           // heldout_demos > 0: the demos D never trains on
+  torch::Tensor heldout_pos_, train_demo_pos_;             // the probe's fixed samples
   long recorded_ = 0;           // observations the core's replay has received
   bool recording_start_ = false;
   long sac_updates_ = 0;        // schedules disc_every

@@ -296,3 +296,32 @@ TEST_F(TpilMethodTest, CheckpointRoundTripContinuesIdentically) {
   const nlohmann::json cfg = bench::resolve_config(bench::find_method("tpil"), "cheetah", "d5a60e-20", 0, "smoke", {});
   test::expect_checkpoint_round_trip(cfg, data(), dir / "ck");
 }
+
+// agent.heldout_demos: the last demo episodes stay out of D's training; every D step logs D's
+// class logit on fixed pairs of them beside training demos' and the agent's (a function of the
+// current D, so a resumed run logs what an uninterrupted one does); D keeps at least one demo.
+TEST_F(TpilMethodTest, HeldOutDemosAreProbedAndResumeExactly) {
+  const auto& method = bench::find_method("tpil");
+  const nlohmann::json held = bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {"agent.heldout_demos=1"});
+  {
+    auto learner = bench::make_learner(held, data(), {});
+    sim::Env env(bench::make_env_config(held, method.needs));
+    for (int e = 0; e < 2; ++e) bench::collect_episode(*learner, env, e);
+    const agents::Scalars s = learner->train(2, {200, 400});
+    for (const char* key : {"disc_heldout_logit", "disc_train_demo_logit", "disc_agent_logit"}) {
+      ASSERT_TRUE(s.count(key)) << key;
+      EXPECT_TRUE(std::isfinite(s.at(key))) << key;
+    }
+    EXPECT_NE(s.at("disc_heldout_logit"), s.at("disc_train_demo_logit"));  // different pairs
+  }
+  test::expect_checkpoint_round_trip(held, data(), dir / "ck-heldout");
+  {
+    const nlohmann::json plain = bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {});
+    auto learner = bench::make_learner(plain, data(), {});
+    sim::Env env(bench::make_env_config(plain, method.needs));
+    for (int e = 0; e < 2; ++e) bench::collect_episode(*learner, env, e);
+    EXPECT_FALSE(learner->train(1, {200, 400}).count("disc_heldout_logit"));
+  }
+  for (const char* bad : {"agent.heldout_demos=2", "agent.heldout_demos=-1"})
+    EXPECT_THROW(bench::make_learner(bench::resolve_config(method, "cheetah", "expert", 0, "smoke", {bad}), data(), {}), std::invalid_argument) << bad;
+}
