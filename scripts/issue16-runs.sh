@@ -75,7 +75,7 @@ case $lane in
   # out of D and logs D's logit on it (disc_heldout_logit) beside training demos' (from 5395550).
   dadac-probe) a=runs/dadac-probe/cheetah/dadac
                runs=("$a/heldout1|dadac|cheetah|20000|--set agent.heldout_demos=1") ;;
-  # The same question for TPIL's pair D (binary 18a7443, which added it to tpil).
+  # The same question for TPIL's pair D (binary 7e1d7d0: tpil gained it at 18a7443).
   tpil-probe) t=runs/tpil-probe/cheetah/tpil
               runs=("$t/heldout1|tpil|cheetah|20000|--set agent.heldout_demos=1") ;;
   *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen, tpil-screen, dadac-probe, tpil-probe)" >&2; exit 2 ;;
