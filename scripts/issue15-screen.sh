@@ -55,11 +55,11 @@ case ${1:?usage: $0 ROUND} in
   # 8e-5 its outputs span 0.49-0.51 over the whole d range at 30k, so the camera's reward is
   # mostly noise); camhead1-seed1 = camhead1 at seed 1 (every screen so far is seed 0, and at 10k
   # nearly every one of them has its camera at the same corner, (10, 180, 0): the shared
-  # initialisation, not the switch, decides the early drift).
+  # initialisation, not the switch, decides the early drift); camhead1-D4-seed1 likewise.
   8|9) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
      [[ $1 == 9 ]] && b=/work/bin/sensorbench-5395550 probe=/work/bin/sensorbench-5395550
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1 or $0 9 camhead1-axisnoise|camhead1-dstep02|camhead1-motorD|camhead1-D4|camhead1-seed1}
+     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1 or $0 9 camhead1-axisnoise|camhead1-dstep02|camhead1-motorD|camhead1-D4|camhead1-seed1|camhead1-D4-seed1}
      case $v in camhead1) sets="--set agent.camera_head=1" ;;
                 camhead10) sets="--set agent.camera_head=10" ;;
                 camhead100) sets="--set agent.camera_head=100" ;;
@@ -67,6 +67,7 @@ case ${1:?usage: $0 ROUND} in
                 camhead1-bound1) sets="--set agent.camera_head=1 --set agent.sensor_mean_bound=1" ;;
                 camhead1-axisnoise) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise_axes=[0.1,0.5,0.5]" ;;
                 camhead1-seed1) sets="--set agent.camera_head=1 --seed 1" ;;
+                camhead1-D4-seed1) sets="--set agent.camera_head=1 --set agent.disc_lr=4e-4 --seed 1" ;;
                 camhead1-D4) sets="--set agent.camera_head=1 --set agent.disc_lr=4e-4" ;;
                 camhead1-motorD) sets="--set agent.camera_head=1 --set agent.disc_action=motor" ;;
                 camhead1-dstep02) sets="--set agent.camera_head=1 --set sim.sensor_scale=[0.2,1,1] --set agent.prefill_sweep_steps=[25,90,45]" ;;
