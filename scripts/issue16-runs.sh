@@ -33,17 +33,18 @@ case $lane in
   # lanes start. disentangail-pixels is DisentanGAIL with its image learner (the issue's "its pixel
   # learner too"; the report names a run by its directory). (The drq screen's runs cannot be extended: the SAC replay's capacity is the run's
   # env steps, and a resume refuses a replay saved with another.)
+  # (Session 12 moved walker dreamer from lane a's end to lane b's, which had less left to run.)
   calibration-a) c=runs/calibration
                  runs=("$c/cheetah/dreamer|dreamer|cheetah|300000|"
                        "$c/cheetah/dadac|dadac|cheetah|100000|"
                        "$c/cheetah/vmail|vmail|cheetah|100000|"
-                       "$c/cheetah/disentangail-pixels|disentangail|cheetah|100000|--set agent.learner=pixels"
-                       "$c/walker/dreamer|dreamer|walker|300000|") ;;
+                       "$c/cheetah/disentangail-pixels|disentangail|cheetah|100000|--set agent.learner=pixels") ;;
   calibration-b) c=runs/calibration
                  runs=("$c/cheetah/drq|drq|cheetah|100000|"
                        "$c/cheetah/tpil|tpil|cheetah|100000|"
                        "$c/walker/drq|drq|walker|100000|"
-                       "$c/cheetah/disentangail|disentangail|cheetah|100000|") ;;
+                       "$c/cheetah/disentangail|disentangail|cheetah|100000|"
+                       "$c/walker/dreamer|dreamer|walker|300000|") ;;
   # Copies the preset screen's depth16 run in as the start of cheetah dreamer (once; a copy already there stays).
   seed-calibration)
     seed() { [[ -e $2 ]] || { mkdir -p "$(dirname "$2")" && cp -a "$1" "$2.tmp" && mv "$2.tmp" "$2"; }; }

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The background work in flight, started with one command at the start of a session (a session's
+# processes die with it): every piece is resumable and skips what has finished, so it goes on from
+# the newest checkpoints. One thread per run, the calibration lanes niced 5 below the camera study (issue 15 is
+# the earlier issue). Logs in /tmp/lanes/. Never start it twice at once: two processes on one run
+# directory would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
+#   scripts/session-lanes.sh            start everything below in the background
+#   scripts/session-lanes.sh --list     print what it would start
+# In flight (session 12):
+#   issue 15 item 4: the 100k camera study of the candidate default combo2-camhead1, cheetah, then
+#                    walker (two training runs at a time)
+#   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels) and b (disentangail,
+#                    walker dreamer 300k)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=(
+  "study|NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 && NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
+  "cal-a|scripts/issue16-runs.sh 40990f6 calibration-a"
+  "cal-b|scripts/issue16-runs.sh 40990f6 calibration-b"
+)
+mkdir -p /tmp/lanes
+for j in "${jobs[@]}"; do
+  name=${j%%|*} cmd=${j#*|}
+  if [[ ${1:-} == --list ]]; then echo "$name: $cmd"; continue; fi
+  nohup bash -c "$cmd" >"/tmp/lanes/$name.log" 2>&1 &
+  echo "session-lanes: started $name (pid $!, log /tmp/lanes/$name.log)"
+done
