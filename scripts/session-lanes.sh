@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The background work in flight, started with one command at the start of a session (a session's
 # processes die with it): every piece is resumable and skips what has finished, so it goes on from
-# the newest checkpoints. One thread per run, the calibration lanes niced 5 below the camera study (issue 15 is
-# the earlier issue). Logs in /tmp/lanes/. Never start it twice at once: two processes on one run
+# the newest checkpoints. One thread per run, the calibration lanes niced 5 below the camera
+# study (issue 15 comes first). Logs in /tmp/lanes/. Never start it twice at once: two processes on one run
 # directory would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
