@@ -90,7 +90,11 @@ for r in "${runs[@]}"; do
      && (( $(grep -o '"env_steps": *[0-9]*' "$dir/status.json" | head -1 | grep -o '[0-9]*$') >= steps )); then continue; fi
   resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
   mkdir -p "$(dirname "$dir")"
+  # The train process's CPU seconds go to $dir.cpu/<start time> every 20 s (scripts/cpu-watch.sh),
+  # so an invocation killed with its session still leaves its cost; `time` covers finished ones.
+  mkdir -p "$dir.cpu"
   # shellcheck disable=SC2086  # $sets is a list of --set arguments
-  { time nice -n 5 "$bin" train --method "$method" --env "$env" --view expert --preset small --threads 1 --steps "$steps" $sets \
-      --out "$dir" --quiet "${resume[@]}"; } >>"$dir.log" 2>&1 || echo "issue16-runs: $dir failed (see $dir.log)" >&2
+  { time { nice -n 5 "$bin" train --method "$method" --env "$env" --view expert --preset small --threads 1 --steps "$steps" $sets \
+      --out "$dir" --quiet "${resume[@]}" & pid=$!; scripts/cpu-watch.sh $pid "$dir.cpu/$(date +%s)" & wait $pid; }; } >>"$dir.log" 2>&1 \
+    || echo "issue16-runs: $dir failed (see $dir.log)" >&2
 done
