@@ -33,12 +33,13 @@ nice -n "${NICE:-5}" "$bin" camera-study --env "$env" --steps "$steps" --variant
   --train-views d5a60e-20,d1a120e-30 --test-views hard --sensor-eval mode,sample --episodes 3 \
   --jobs 2 --threads 1 --name "$name" --runs runs --out "$out" &
 study=$!
-# Each training cell runs as a `matrix` child; their CPU seconds go to runs/$name.cpu/<pid>
+# Each training cell runs as a `matrix` child; their CPU seconds go to runs/$name.cpu/<date>-<pid>
 # every 20 s (scripts/cpu-watch.sh), so a session's kill still leaves what each invocation cost.
 mkdir -p "runs/$name.cpu"
 while kill -0 $study 2>/dev/null; do
   for pid in $(pgrep -f -- "matrix .*--name $name " || true); do
-    [[ -e runs/$name.cpu/$pid.watch ]] || { touch "runs/$name.cpu/$pid.watch"; scripts/cpu-watch.sh "$pid" "runs/$name.cpu/$pid" & }
+    f=runs/$name.cpu/$(date +%F)-$pid  # pids repeat across sessions, not within a day's one
+    [[ -e $f.watch ]] || { touch "$f.watch"; scripts/cpu-watch.sh "$pid" "$f" & }
   done
   sleep 20
 done
