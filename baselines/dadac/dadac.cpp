@@ -15,10 +15,12 @@
 #include "baselines/dadac/dadac.hpp"
 
 #include <chrono>
+#include <tuple>
 
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
 #include "agents/sac/sac_core.hpp"
+#include "baselines/common/heldout_demos.hpp"
 #include "baselines/dadac/discriminator.hpp"
 
 namespace sb::baselines {
@@ -97,18 +99,9 @@ class Dadac final : public agents::Learner {
     agents::Dataset ds = agents::read_dataset(file);
     const int held = cfg_.heldout_demos;
     if (held > 0) {
-      if (held >= static_cast<int>(ds.episodes.size()))
-        throw std::invalid_argument("config key 'agent.heldout_demos' must leave D at least one of the " + std::to_string(ds.episodes.size()) +
-                                    " demo episodes");
-      agents::Dataset heldout = ds;
-      heldout.episodes.erase(heldout.episodes.begin(), heldout.episodes.end() - held);
-      ds.episodes.resize(ds.episodes.size() - held);
-      heldout_ = demo_replay(heldout);
-      // Fixed probe samples (their own generator: the training stream stays what it is without them).
-      sim::Rng probe_rng(0x5eed);
-      heldout_pos_ = heldout_->sample_positions(kProbeStacks, probe_rng, 1);
+      heldout_ = demo_replay(common::split_heldout_demos(ds, held));
       expert_ = demo_replay(ds);
-      train_demo_pos_ = expert_->sample_positions(kProbeStacks, probe_rng, 1);
+      std::tie(heldout_pos_, train_demo_pos_) = common::heldout_probe_positions(*heldout_, *expert_, kProbeStacks);
       return;
     }
     expert_ = demo_replay(ds);

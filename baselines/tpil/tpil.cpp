@@ -22,9 +22,12 @@
 // updates; the reference's 2 epochs per TRPO iteration has no off-policy counterpart.
 #include "baselines/tpil/tpil.hpp"
 
+#include <tuple>
+
 #include "agents/dataset.hpp"
 #include "agents/nn.hpp"
 #include "agents/sac/sac_core.hpp"
+#include "baselines/common/heldout_demos.hpp"
 #include "baselines/tpil/tpil_discriminator.hpp"
 
 namespace sb::baselines {
@@ -203,18 +206,9 @@ class Tpil final : public agents::Learner {
       expert_ = frames_replay(ds, file, env, cfg_.offset + 1);
       return;
     }
-    if (held >= static_cast<int>(ds.episodes.size()))
-      throw std::invalid_argument("config key 'agent.heldout_demos' must leave D at least one of the " + std::to_string(ds.episodes.size()) +
-                                  " demo episodes");
-    agents::Dataset heldout = ds;
-    heldout.episodes.erase(heldout.episodes.begin(), heldout.episodes.end() - held);
-    ds.episodes.resize(ds.episodes.size() - held);
+    heldout_ = frames_replay(common::split_heldout_demos(ds, held), file, env, cfg_.offset + 1);
     expert_ = frames_replay(ds, file, env, cfg_.offset + 1);
-    heldout_ = frames_replay(heldout, file, env, cfg_.offset + 1);
-    // Fixed probe samples (their own generator: the training stream stays what it is without them).
-    sim::Rng probe_rng(0x5eed);
-    heldout_pos_ = heldout_->sample_positions(kProbePairs, probe_rng, 1);
-    train_demo_pos_ = expert_->sample_positions(kProbePairs, probe_rng, 1);
+    std::tie(heldout_pos_, train_demo_pos_) = common::heldout_probe_positions(*heldout_, *expert_, kProbePairs);
   }
 
   // D's mean class logit on a set of pairs (no graph).
