@@ -424,6 +424,19 @@ TEST(Faults, UncreatableRunDirectoryIsBadInput) {
   fs::remove_all(root);
 }
 
+// A config value the learner rejects (here a SensorConfig key of `dreamer`, which needs no data)
+// is bad input: exit 2, one line naming the key, and no run directory left behind.
+TEST(Faults, RejectedConfigValueLeavesNoRunDirectory) {
+  const fs::path root = fresh_dir("rejected-config");
+  std::string err;
+  EXPECT_EQ(sb::test::run_binary_limited({"train", "--method", "dreamer", "--env", "cheetah", "--preset", "smoke", "--quiet", "--set",
+                                          "agent.sensor_expl_noise_axes=[0.5,0.5]", "--out", (root / "run").string()}, &err), 2);
+  EXPECT_TRUE(one_line(err)) << err;
+  EXPECT_NE(err.find("agent.sensor_expl_noise_axes"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(root / "run"));
+  fs::remove_all(root);
+}
+
 // The shipped state experts (exported before the expert learner moved onto the shared SAC
 // core) still load and act exactly as when they were shipped: every episode's return of their
 // 10-episode evaluation (results/experts/<env>-eval10.json) again, to 1e-9.

@@ -329,6 +329,7 @@ void run_training(const RunRequest& req) {
     const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(method));
     if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
   }
+  const bool fresh_dir = !fs::exists(dir);
   try {
     fs::create_directories(dir);
     write_file_atomic(dir / ".write-test", "");
@@ -341,7 +342,16 @@ void run_training(const RunRequest& req) {
   agents::seed_torch(config["seed"].get<std::uint64_t>());
 
   const sim::EnvConfig env_cfg = make_env_config(config, method.needs);
-  std::unique_ptr<agents::Learner> learner = make_learner(config, req.data, dir / "episodes");
+  // The learner validates its config keys; one that is bad input must not leave behind the
+  // empty run directory this call created.
+  std::unique_ptr<agents::Learner> learner;
+  try {
+    learner = make_learner(config, req.data, dir / "episodes");
+  } catch (...) {
+    std::error_code ignored;
+    if (fresh_dir) fs::remove_all(dir, ignored);
+    throw;
+  }
 
   LoopState st;
   const fs::path ckpt = req.resume ? latest_checkpoint(dir) : fs::path();
