@@ -123,6 +123,15 @@ void Replay::add_dataset(const Dataset& ds) {
   }
 }
 
+std::unique_ptr<Replay> replay_of_dataset(const Dataset& dataset, ReplaySpec spec) {
+  long observations = 0;
+  for (const auto& ep : dataset.episodes) observations += static_cast<long>(ep.actions.size());
+  spec.capacity = std::max(observations, 2L);
+  auto replay = std::make_unique<Replay>(spec);
+  replay->add_dataset(dataset);
+  return replay;
+}
+
 bool Replay::has_history(long pos) const {
   const long back = std::min<long>(step_[slot(pos)].item<std::int64_t>(), spec_.max_stack - 1);
   return pos - back >= oldest();

@@ -18,6 +18,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "agents/dataset.hpp"
@@ -94,5 +95,9 @@ class Replay {
   long next_episode_ = 0;
   bool open_ = false;      // the newest episode may still grow
 };
+
+// A replay holding exactly a dataset's episodes: `spec` with its capacity set to their
+// observations (at least 2). Throws std::invalid_argument on a size mismatch (add_dataset).
+std::unique_ptr<Replay> replay_of_dataset(const Dataset& dataset, ReplaySpec spec);
 
 }  // namespace sb::agents::sac

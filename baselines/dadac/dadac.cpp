@@ -84,15 +84,9 @@ class Dadac final : public agents::Learner {
             .max_stack = 0};
   }
 
+  // Demos in a replay shaped like the agent's.
   std::unique_ptr<agents::sac::Replay> demo_replay(const agents::Dataset& ds) const {
-    long obs = 0;
-    for (const auto& ep : ds.episodes) obs += static_cast<long>(ep.actions.size());
-    const agents::sac::ReplaySpec& s = core_.replay().spec();
-    auto replay = std::make_unique<agents::sac::Replay>(
-        agents::sac::ReplaySpec{.capacity = std::max(obs, 2L), .image_size = s.image_size, .proprio_dims = s.proprio_dims, .action_dims = s.action_dims,
-                           .max_stack = s.max_stack});
-    replay->add_dataset(ds);
-    return replay;
+    return agents::sac::replay_of_dataset(ds, core_.replay().spec());
   }
 
   void load_expert(const fs::path& file) {
@@ -107,11 +101,10 @@ class Dadac final : public agents::Learner {
     expert_ = demo_replay(ds);
   }
 
-  // D's mean logit on the fixed held-out and training-demo samples, unaugmented (as the reward).
-  void probe_heldout() {
+  // D's mean logit on fixed demo samples, unaugmented (as the reward).
+  double mean_logit(const agents::sac::Replay& demos, const torch::Tensor& pos) {
     torch::NoGradGuard no_grad;
-    heldout_logit_ = disc_->forward(dadac::disc_inputs(core_, *heldout_, heldout_pos_, false)).mean().item<double>();
-    train_demo_logit_ = disc_->forward(dadac::disc_inputs(core_, *expert_, train_demo_pos_, false)).mean().item<double>();
+    return disc_->forward(dadac::disc_inputs(core_, demos, pos, false)).mean().item<double>();
   }
 
   void begin_episode(const sim::Observation& first, bool eval) override { core_.begin_episode(first, eval); }
@@ -155,9 +148,8 @@ class Dadac final : public agents::Learner {
       s["disc_expert_logit"] = loss.expert_logit.mean().item<double>();
       s["disc_agent_logit"] = loss.policy_logit.mean().item<double>();
       if (heldout_) {
-        probe_heldout();
-        s["disc_heldout_logit"] = heldout_logit_;
-        s["disc_train_demo_logit"] = train_demo_logit_;
+        s["disc_heldout_logit"] = mean_logit(*heldout_, heldout_pos_);
+        s["disc_train_demo_logit"] = mean_logit(*expert_, train_demo_pos_);
       }
       for (const auto& [k, v] : s) sum[k] += v;
     }
@@ -187,7 +179,6 @@ class Dadac final : public agents::Learner {
   // heldout_demos > 0: the held-out demos and the probe's fixed samples.
   std::unique_ptr<agents::sac::Replay> heldout_;
   torch::Tensor heldout_pos_, train_demo_pos_;
-  double heldout_logit_ = 0, train_demo_logit_ = 0;
 };
 
 agents::MethodInfo make_method(bool active_camera) {

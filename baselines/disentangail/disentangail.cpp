@@ -86,14 +86,7 @@ std::unique_ptr<agents::sac::Replay> dataset_replay(const fs::path& file, int im
   long observations = 0;
   for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
   if (observations < 2) throw agents::DatasetError("dataset '" + file.string() + "' holds no transitions");
-  agents::sac::ReplaySpec spec;
-  spec.capacity = observations;
-  spec.image_size = image_size;
-  spec.proprio_dims = proprio_dims;
-  spec.max_stack = stack;
-  auto replay = std::make_unique<agents::sac::Replay>(spec);
-  replay->add_dataset(ds);
-  return replay;
+  return agents::sac::replay_of_dataset(ds, {.image_size = image_size, .proprio_dims = proprio_dims, .max_stack = stack});
 }
 
 }  // namespace

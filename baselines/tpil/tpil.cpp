@@ -105,16 +105,11 @@ struct TpilConfig {
 // A dataset's episodes in a frame-once replay (for pairs; never sampled as transitions); `file`
 // names the dataset in errors.
 std::unique_ptr<agents::sac::Replay> frames_replay(const agents::Dataset& ds, const fs::path& file, const agents::EnvSpec& env, int max_stack) {
-  long observations = 0;
-  for (const auto& ep : ds.episodes) observations += static_cast<long>(ep.actions.size());
-  auto replay = std::make_unique<agents::sac::Replay>(
-      agents::sac::ReplaySpec{.capacity = std::max(observations, 2L), .image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = max_stack});
   try {
-    replay->add_dataset(ds);
+    return agents::sac::replay_of_dataset(ds, {.image_size = env.image_size, .proprio_dims = env.proprio_size, .action_dims = 6, .max_stack = max_stack});
   } catch (const std::invalid_argument& e) {
     throw agents::DatasetError("'" + file.string() + "' does not fit this env: " + e.what());
   }
-  return replay;
 }
 std::unique_ptr<agents::sac::Replay> load_frames(const fs::path& file, const agents::EnvSpec& env, int max_stack) {
   return frames_replay(agents::read_dataset(file), file, env, max_stack);
