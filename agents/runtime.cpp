@@ -52,13 +52,29 @@ double gemm_peak_gflops(bool bf16, int n, int reps) {
 
 namespace prof = torch::autograd::profiler;
 
-void start_op_profile() { prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU)); }
+namespace {
+bool profile_by_shapes = false;
+std::string shapes_text(const std::vector<std::vector<int64_t>>& shapes) {
+  std::string s;
+  for (const auto& shape : shapes) {
+    s += " [";
+    for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? "x" : "") + std::to_string(shape[i]);
+    s += "]";
+  }
+  return s;
+}
+}  // namespace
+
+void start_op_profile(bool by_shapes) {
+  profile_by_shapes = by_shapes;
+  prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(torch::profiler::impl::ProfilerState::CPU, by_shapes));
+}
 
 nlohmann::json stop_op_profile(int top) {
   const prof::thread_event_lists lists = prof::disableProfilerLegacy();
   struct Agg {
     long calls = 0;
-    double self_us = 0, total_us = 0;
+    double self_us = 0, total_us = 0, max_self_us = 0;
   };
   std::map<std::string, Agg> agg;
   for (const auto& events : lists) {
@@ -74,10 +90,11 @@ nlohmann::json stop_op_profile(int top) {
         const Open open = stack.back();
         stack.pop_back();
         const double us = open.push->cpuElapsedUs(e);
-        Agg& a = agg[open.push->name()];
+        Agg& a = agg[profile_by_shapes ? open.push->name() + shapes_text(open.push->shapes()) : std::string(open.push->name())];
         ++a.calls;
         a.total_us += us;
         a.self_us += us - open.child_us;
+        a.max_self_us = std::max(a.max_self_us, us - open.child_us);
         if (!stack.empty()) stack.back().child_us += us;
       }
     }
@@ -87,7 +104,7 @@ nlohmann::json stop_op_profile(int top) {
   nlohmann::json out = nlohmann::json::array();
   for (int i = 0; i < std::min<int>(top, static_cast<int>(rows.size())); ++i)
     out.push_back({{"op", rows[i].first}, {"calls", rows[i].second.calls}, {"self_ms", rows[i].second.self_us / 1e3},
-                   {"total_ms", rows[i].second.total_us / 1e3}});
+                   {"total_ms", rows[i].second.total_us / 1e3}, {"max_self_ms", rows[i].second.max_self_us / 1e3}});
   return out;
 }
 

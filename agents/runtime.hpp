@@ -10,6 +10,19 @@ namespace sb::agents {
 // Intra-op threads for LibTorch and (through the shared libgomp) OpenBLAS.
 void set_compute_threads(int threads);
 int compute_threads();
+
+// LibTorch's thread count set for a scope and put back at its end, so that a helper that runs
+// single-threaded (recording demos, rendering) does not leave its caller on one thread.
+class ScopedComputeThreads {
+ public:
+  explicit ScopedComputeThreads(int threads) : prev_(compute_threads()) { set_compute_threads(threads); }
+  ~ScopedComputeThreads() { set_compute_threads(prev_); }
+  ScopedComputeThreads(const ScopedComputeThreads&) = delete;
+  ScopedComputeThreads& operator=(const ScopedComputeThreads&) = delete;
+
+ private:
+  int prev_;
+};
 // Returns the allocator's unused dirty pages to the system, when the process runs on jemalloc
 // (the sensorbench binary links it with page decay off, for speed: deps.md P2b): without a purge
 // now and then, the fragments a growing replay leaves between the updates' short-lived tensors
@@ -28,8 +41,11 @@ double gemm_peak_gflops(bool bf16, int n = 1024, int reps = 5);
 
 // LibTorch's op-level profiler around a region: start, run, stop. The stop returns the `top`
 // ops by self time (time inside the op less the ops it called), one JSON object each:
-// {"op", "calls", "self_ms", "total_ms"}, summed over the region.
-void start_op_profile();
+// {"op", "calls", "self_ms", "total_ms", "max_self_ms"} (the last: the longest single call's
+// self time, which tells one stall from a steady cost), summed over the region. With `by_shapes` an op is
+// told apart by its input shapes too (the op name then ends in them), to find which call of a
+// common op (a cast, a product) costs.
+void start_op_profile(bool by_shapes = false);
 nlohmann::json stop_op_profile(int top);
 
 }  // namespace sb::agents

@@ -6,7 +6,7 @@
 #   dadac-screen item 3, DA-DAC (fixed camera) at the settings drq-screen found, as far as a session allows
 #   preset       item 4, dreamer on cheetah at several budgets, under
 #                runs/preset-screen/<env>/dreamer/<setting>/d3a90e-45/seed0
-#   calibration-a, calibration-b  item 5, the controls and the fixed baselines at the `small` preset,
+#   calibration-a, -b, -c  item 5, the controls and the fixed baselines at the `small` preset,
 #                under runs/calibration/<env>/<method>/d3a90e-45/seed0 (what `report --name calibration`
 #                reads); seed-calibration copies the preset screen's depth16 run in as the start of one
 # Resumable: rerun the same lane after a kill; each run goes on from its newest checkpoint and a
@@ -43,8 +43,11 @@ case $lane in
                  runs=("$c/cheetah/drq|drq|cheetah|100000|"
                        "$c/cheetah/tpil|tpil|cheetah|100000|"
                        "$c/walker/drq|drq|walker|100000|"
-                       "$c/cheetah/disentangail|disentangail|cheetah|100000|"
-                       "$c/walker/dreamer|dreamer|walker|300000|") ;;
+                       "$c/cheetah/disentangail|disentangail|cheetah|100000|") ;;
+  # Session 13 gave walker dreamer 300k (the longest run left) a lane of its own, so that it runs
+  # beside the others instead of after them.
+  calibration-c) c=runs/calibration
+                 runs=("$c/walker/dreamer|dreamer|walker|300000|") ;;
   # Copies the preset screen's depth16 run in as the start of cheetah dreamer (once; a copy already there stays).
   seed-calibration)
     seed() { [[ -e $2 ]] || { mkdir -p "$(dirname "$2")" && cp -a "$1" "$2.tmp" && mv "$2.tmp" "$2"; }; }
@@ -79,7 +82,7 @@ case $lane in
   # The same question for TPIL's pair D (binary 7e1d7d0: tpil gained it at 18a7443).
   tpil-probe) t=runs/tpil-probe/cheetah/tpil
               runs=("$t/heldout1|tpil|cheetah|20000|--set agent.heldout_demos=1") ;;
-  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, seed-calibration, drq-screen, dadac-screen, tpil-screen, dadac-probe, tpil-probe)" >&2; exit 2 ;;
+  *) echo "issue16-runs: unknown lane '$lane' (preset, calibration-a, calibration-b, calibration-c, seed-calibration, drq-screen, dadac-screen, tpil-screen, dadac-probe, tpil-probe)" >&2; exit 2 ;;
 esac
 for r in "${runs[@]}"; do
   IFS='|' read -r base method env steps sets <<<"$r"

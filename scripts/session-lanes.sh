@@ -6,17 +6,18 @@
 # directory would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (session 12):
-#   issue 15 item 4: the 100k camera study of the candidate default combo2-camhead1, cheetah, then
-#                    walker (two training runs at a time)
-#   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels) and b (disentangail,
-#                    walker dreamer 300k)
+# In flight (session 13):
+#   issue 15 item 4: the 100k camera study of combo2-camhead1 on cheetah (finished runs are
+#                    skipped); its walker half waits for a camera default worth confirming
+#   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels), b (disentangail) and
+#                    c (walker dreamer 300k)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
-  "study|NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 && NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
+  "study|NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000"
   "cal-a|scripts/issue16-runs.sh 40990f6 calibration-a"
   "cal-b|scripts/issue16-runs.sh 40990f6 calibration-b"
+  "cal-c|scripts/issue16-runs.sh 40990f6 calibration-c"
 )
 mkdir -p /tmp/lanes
 for j in "${jobs[@]}"; do

@@ -16,6 +16,7 @@
 #include "benchmarks/harness/usage_error.hpp"
 #include "benchmarks/harness/config.hpp"
 #include "agents/dataset.hpp"
+#include "agents/runtime.hpp"
 #include "benchmarks/harness/csv.hpp"
 #include "benchmarks/harness/datasets.hpp"
 #include "benchmarks/harness/methods.hpp"
@@ -309,6 +310,25 @@ TEST(Datasets, RecordingTwiceGivesIdenticalBytes) {
   EXPECT_FALSE(ds.episodes[0].images[0] == ds.episodes[1].images[0]);  // different episode seeds
   r.policy = "scripted";
   EXPECT_THROW(record_dataset(r, dir / "c.h5"), UsageError);
+  fs::remove_all(dir);
+}
+
+// Recording runs on one thread but gives the caller its own count back: bench-train (and mi)
+// set --threads first and record stand-in data after, and once ran every "2-thread" update on 1.
+TEST(Datasets, RecordingLeavesTheCallersThreadCount) {
+  const fs::path dir = fresh_dir("record-threads");
+  fs::create_directories(dir);
+  DemoRequest r;
+  r.env = "cheetah";
+  r.policy = "random";
+  r.episodes = 1;
+  r.time_limit = 10;
+  r.quiet = true;
+  const int before = sb::agents::compute_threads();
+  sb::agents::set_compute_threads(2);
+  record_dataset(r, dir / "a.h5");
+  EXPECT_EQ(sb::agents::compute_threads(), 2);
+  sb::agents::set_compute_threads(before);
   fs::remove_all(dir);
 }
 

@@ -29,7 +29,7 @@ struct BenchTrainOptions {
   std::string losses_dir;  // non-empty: write every iteration's scalars to DIR/losses.csv
   int iters = 3, warmup = 1, threads = 1, act_steps = 200, profile_top = 0;
   std::uint64_t seed = 0;  // the learner's and LibTorch's seed (the stand-in data stay the same)
-  bool json = false;
+  bool json = false, profile_shapes = false;
 };
 
 
@@ -102,7 +102,7 @@ void run_bench_train(const BenchTrainOptions& o) {
   // The op profile: one more update, outside the timed ones (the profiler slows ops down).
   nlohmann::json profile;
   if (o.profile_top > 0) {
-    agents::start_op_profile();
+    agents::start_op_profile(o.profile_shapes);
     learner->train(1, progress);
     profile = agents::stop_op_profile(o.profile_top);
   }
@@ -115,7 +115,7 @@ void run_bench_train(const BenchTrainOptions& o) {
     learner->begin_episode(obs, false);
     for (int k = 0; k < o.act_steps + (o.profile_top > 0); ++k) {
       const bool profiled = k == o.act_steps;  // with --profile, one more call: profiled, not timed
-      if (profiled) agents::start_op_profile();
+      if (profiled) agents::start_op_profile(o.profile_shapes);
       const auto t0 = Clock::now();
       const sim::Action a = learner->act(obs, false);
       if (profiled) act_profile = agents::stop_op_profile(o.profile_top);
@@ -149,8 +149,8 @@ void run_bench_train(const BenchTrainOptions& o) {
   for (const auto& [title, rows] : {std::pair<const char*, const nlohmann::json&>{"update", profile}, {"act", act_profile}}) {
     if (!rows.is_null()) std::printf("  profile of one %s:\n", title);
     for (const auto& row : rows)
-      std::printf("  op %-40s %6ld calls %9.3f ms self %9.3f ms total\n", row["op"].get<std::string>().c_str(), row["calls"].get<long>(),
-                  row["self_ms"].get<double>(), row["total_ms"].get<double>());
+      std::printf("  op %-40s %6ld calls %9.3f ms self %9.3f ms total %8.3f ms longest\n", row["op"].get<std::string>().c_str(), row["calls"].get<long>(),
+                  row["self_ms"].get<double>(), row["total_ms"].get<double>(), row["max_self_ms"].get<double>());
   }
   if (o.json) {
     nlohmann::json j = {{"method", o.method}, {"env", o.env},          {"preset", o.preset},         {"threads", o.threads},
@@ -193,7 +193,8 @@ void add_bench_train_command(CLI::App& app) {
   cmd->add_flag("--json", o->json, "print one JSON object as the last line");
   cmd->add_option("--seed", o->seed, "seed of the learner and of LibTorch (the stand-in data do not change)")->capture_default_str();
   cmd->add_option("--act-steps", o->act_steps, "stochastic act() calls timed for act_ms")->capture_default_str()->check(CLI::Range(1, 100000));
-  cmd->add_option("--profile", o->profile_top, "profile one more update and print its N costliest ops by self time")->check(CLI::Range(1, 1000));
+  auto* profile = cmd->add_option("--profile", o->profile_top, "profile one more update and print its N costliest ops by self time")->check(CLI::Range(1, 1000));
+  cmd->add_flag("--profile-shapes", o->profile_shapes, "with --profile: tell an op's calls apart by their input shapes")->needs(profile);
   cmd->add_option("--losses", o->losses_dir, "write every iteration's losses and timings to DIR/losses.csv");
   cmd->callback([o] { run_bench_train(*o); });
 }

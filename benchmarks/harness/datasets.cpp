@@ -166,7 +166,7 @@ double record_dataset(const DemoRequest& r, const fs::path& out) {
   const sim::Viewpoint view = sim::parse_viewpoint(r.view);
   const auto expert = request_policy(r);
   if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
-  agents::set_compute_threads(1);
+  const agents::ScopedComputeThreads one_thread(1);  // the caller's count comes back at the end
   const sim::EnvConfig ec = demo_env_config(r);
   sim::Env env(ec);
   agents::DatasetInfo info;
@@ -195,7 +195,7 @@ double record_dataset(const DemoRequest& r, const fs::path& out) {
 std::vector<std::vector<sim::Image>> render_states_from_views(const DemoRequest& r, const std::vector<sim::Viewpoint>& views, int stride) {
   if (stride < 1) throw UsageError("--stride must be positive");
   const auto expert = request_policy(r);
-  agents::set_compute_threads(1);
+  const agents::ScopedComputeThreads one_thread(1);  // the caller's count comes back at the end
   sim::Env env(demo_env_config(r));
   std::vector<std::vector<sim::Image>> frames(views.size());
   int t = 0, current = -1;
