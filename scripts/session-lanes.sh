@@ -7,14 +7,14 @@
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
 # In flight (session 13):
-#   issue 15 item 4: the 100k camera study of combo2-camhead1 on cheetah (finished runs are
-#                    skipped); its walker half waits for a camera default worth confirming
+#   issue 15 item 4: the 100k camera study of combo2-camhead1, its walker half (cheetah finished
+#                    in session 13; its training view d5a60e-20 converged from all four views)
 #   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels), b (disentangail) and
 #                    c (walker dreamer 300k)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
-  "study|NICE=0 scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000"
+  "study|scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
   "cal-a|scripts/issue16-runs.sh 40990f6 calibration-a"
   "cal-b|scripts/issue16-runs.sh 40990f6 calibration-b"
   "cal-c|scripts/issue16-runs.sh 40990f6 calibration-c"
