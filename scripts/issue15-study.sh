@@ -6,9 +6,12 @@
 #                    sweep in the prefill, 4x updates
 #   combo2-camhead1  (session 11) the same switches at 1x updates plus the camera head
 #                    (agent.camera_head=1), the best of the view-probe screens at 30k
+#   combo2-camhead1-D4  (session 13) plus D's learning rate 5x (4e-4): the 100k study of
+#                    combo2-camhead1 converged from one training view to a point 0.7 m too
+#                    close, where D's span along d was 0.05; at 4e-4 the 30k screens' span doubled
 # Resumable: rerun the same command after a kill; finished runs are not retrained.
 #   scripts/issue15-study.sh COMMIT [VARIANT [ENV STEPS]]
-#     VARIANT: combo2-upd200 (the default) or combo2-camhead1; ENV and STEPS (default cheetah
+#     VARIANT: combo2-upd200 (the default), combo2-camhead1 or combo2-camhead1-D4; ENV and STEPS (default cheetah
 #     50000) other than those train fresh runs under runs/camera-study-<STEPS/1000>k and write
 #     results/camera/study-<VARIANT>-<ENV>-<STEPS/1000>k (session 12: item 4's 100k study of
 #     combo2-camhead1, the candidate default, on both envs).
@@ -22,6 +25,7 @@ combo2="agent.reward=logit|agent.return_kind=lambda|agent.target_critic_every=10
 case ${2:-combo2-upd200} in
   combo2-upd200) variant="combo2-upd200|$combo2|run.updates_per_train=200" out=results/camera ;;
   combo2-camhead1) variant="combo2-camhead1|$combo2|agent.camera_head=1" out=results/camera/study-camhead1 ;;
+  combo2-camhead1-D4) variant="combo2-camhead1-D4|$combo2|agent.camera_head=1|agent.disc_lr=4e-4" out=results/camera/study-camhead1-D4 ;;
   *) echo "issue15-study: unknown variant '$2'" >&2; exit 2 ;;
 esac
 [[ $env == cheetah || $env == walker ]] || { echo "issue15-study: ENV must be cheetah or walker" >&2; exit 2; }
