@@ -284,16 +284,22 @@ TEST(RunLoop, CheckpointFileChangedInPlaceIsRefusedByItsHash) {
   fs::remove_all(dir);
 }
 
+// A short random-policy cheetah recording.
+DemoRequest random_cheetah_demos(int episodes, int time_limit) {
+  DemoRequest r;
+  r.env = "cheetah";
+  r.policy = "random";
+  r.episodes = episodes;
+  r.time_limit = time_limit;
+  r.quiet = true;
+  return r;
+}
+
 TEST(Datasets, RecordingTwiceGivesIdenticalBytes) {
   const fs::path dir = fresh_dir("record");
   fs::create_directories(dir);
-  DemoRequest r;
-  r.env = "cheetah";
+  DemoRequest r = random_cheetah_demos(2, 20);
   r.view = "d5a60e-20";
-  r.policy = "random";
-  r.episodes = 2;
-  r.time_limit = 20;
-  r.quiet = true;
   record_dataset(r, dir / "a.h5");
   record_dataset(r, dir / "b.h5");
   auto bytes = [](const fs::path& f) {
@@ -318,12 +324,7 @@ TEST(Datasets, RecordingTwiceGivesIdenticalBytes) {
 TEST(Datasets, RecordingLeavesTheCallersThreadCount) {
   const fs::path dir = fresh_dir("record-threads");
   fs::create_directories(dir);
-  DemoRequest r;
-  r.env = "cheetah";
-  r.policy = "random";
-  r.episodes = 1;
-  r.time_limit = 10;
-  r.quiet = true;
+  const DemoRequest r = random_cheetah_demos(1, 10);
   const int before = sb::agents::compute_threads();
   sb::agents::set_compute_threads(2);
   record_dataset(r, dir / "a.h5");
