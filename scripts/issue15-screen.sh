@@ -3,7 +3,7 @@
 # small preset, seed 0, one thread per run, two runs at a time): each round is one
 # scripts/camera-screen.sh call with a pinned binary (/work/bin/sensorbench-<commit>, a copy of
 # build/sensorbench at that commit). Resumable: rerun the same round after a kill.
-#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7; rounds 8 and 9 take a variant: 8 camhead1)
+#   scripts/issue15-screen.sh ROUND      (ROUND: 2 to 7; rounds 8 to 10 take a variant: 8 camhead1)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=runs/camera-screen steps=20000
@@ -56,11 +56,16 @@ case ${1:?usage: $0 ROUND} in
   # mostly noise); camhead1-seed1 = camhead1 at seed 1 (every screen so far is seed 0, and at 10k
   # nearly every one of them has its camera at the same corner, (10, 180, 0): the shared
   # initialisation, not the switch, decides the early drift); camhead1-D4-seed1 likewise.
-  8|9) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
-     [[ $1 == 9 ]] && b=/work/bin/sensorbench-5395550 probe=/work/bin/sensorbench-5395550
+  # Round 10 (planned in session 13, after the 100k study's probes: D points home along d and e,
+  # imagination's home-coming is weak or wrong-signed near the expert view): camhead3 and
+  # camhead3-seed1, a camera head between round 8's 1 (converges, biased) and 10 (a corner).
+  8|9|10) b=/work/bin/sensorbench-1a15f67 probe=/work/bin/sensorbench-1a15f67  # 40990f6 trains the SENSOR family identically
+     [[ $1 != 8 ]] && b=/work/bin/sensorbench-5395550 probe=/work/bin/sensorbench-5395550
      c="--set agent.reward=logit --set agent.return_kind=lambda --set agent.target_critic_every=100 --set agent.prefill_sensor=sweep"
-     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1 or $0 9 camhead1-axisnoise|camhead1-dstep02|camhead1-motorD|camhead1-D4|camhead1-seed1|camhead1-D4-seed1}
+     v=${2:?usage: $0 8 camhead1|camhead10|camhead100|camhead1-camnoise05|camhead1-bound1 or $0 9 camhead1-axisnoise|camhead1-dstep02|camhead1-motorD|camhead1-D4|camhead1-seed1|camhead1-D4-seed1 or $0 10 camhead3|camhead3-seed1}
      case $v in camhead1) sets="--set agent.camera_head=1" ;;
+                camhead3) sets="--set agent.camera_head=3" ;;
+                camhead3-seed1) sets="--set agent.camera_head=3 --seed 1" ;;
                 camhead10) sets="--set agent.camera_head=10" ;;
                 camhead100) sets="--set agent.camera_head=100" ;;
                 camhead1-camnoise05) sets="--set agent.camera_head=1 --set agent.sensor_expl_noise=0.5" ;;
@@ -71,7 +76,7 @@ case ${1:?usage: $0 ROUND} in
                 camhead1-D4) sets="--set agent.camera_head=1 --set agent.disc_lr=4e-4" ;;
                 camhead1-motorD) sets="--set agent.camera_head=1 --set agent.disc_action=motor" ;;
                 camhead1-dstep02) sets="--set agent.camera_head=1 --set sim.sensor_scale=[0.2,1,1] --set agent.prefill_sweep_steps=[25,90,45]" ;;
-                *) echo "issue15-screen: unknown round-8 variant '$v'" >&2; exit 2 ;; esac
+                *) echo "issue15-screen: unknown round-8/9/10 variant '$v'" >&2; exit 2 ;; esac
      dir=runs/view-probe/cheetah-sensor-combo2-$v-d5a60e-20
      resume=(); [[ -f $dir/config.json ]] && resume=(--resume)
      mkdir -p runs/view-probe
