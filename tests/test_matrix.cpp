@@ -162,8 +162,8 @@ TEST(Matrix, FailedCellIsReportedAndDoesNotStopTheOthers) {
 }
 
 // published.csv: dreamer against the published curve (ours interpolated at its steps inside our
-// range, the published one at our last step), vmail against our own dreamer; other views and
-// learners without a reference run are left out.
+// range, the published one at our last step), vmail against our own dreamer, disentangail
+// against drq without a target; other views and learners without a reference run are left out.
 TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
   const fs::path dir = fresh_dir("calibration");
   fs::create_directories(dir);
@@ -177,16 +177,22 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
   const std::vector<RunRecord> runs = {run("dreamer", "d3a90e-45", {{0, 0}, {50000, 40}, {100000, 80}}),
                                        run("dreamer", "d5a60e-20", {{0, 0}, {100000, 1}}),
                                        run("vmail", "d3a90e-45", {{0, 0}, {50000, 20}, {100000, 40}}),
-                                       run("tpil", "d3a90e-45", {{0, 0}, {100000, 70}})};
-  ASSERT_EQ(write_calibration_report(runs, dir / "published.in", dir), 4);
+                                       run("tpil", "d3a90e-45", {{0, 0}, {100000, 70}}),
+                                       run("drq", "d3a90e-45", {{0, 0}, {100000, 100}}),
+                                       run("disentangail", "d3a90e-45", {{0, 0}, {100000, 30}})};
+  ASSERT_EQ(write_calibration_report(runs, dir / "published.in", dir), 7);
   EXPECT_EQ(slurp(dir / "published.csv"),
             "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n"
+            "cheetah,disentangail,100000,30.0000,100.0000,this suite: drq from the expert view,0.3000,,\n"
             "cheetah,dreamer,5000,4.0000,10.0000,paper A,0.4000,0.7000,0\n"
             "cheetah,dreamer,100000,80.0000,95.5000,paper A,0.8377,0.7000,1\n"
+            "cheetah,drq,100000,100.0000,200.0000,paper B,0.5000,0.7000,0\n"
+            "cheetah,tpil,100000,70.0000,100.0000,this suite: drq from the expert view,0.7000,0.3000,1\n"
             "cheetah,vmail,50000,20.0000,40.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n"
             "cheetah,vmail,100000,40.0000,80.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n");
   EXPECT_EQ(slurp(dir / "published-points.csv"),
-            "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\n");
+            "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\n"
+            "cheetah,drq,100000,200,10,paper B\n");
   EXPECT_EQ(write_calibration_report({runs[1]}, dir / "published.in", dir / "none"), 0);  // nothing to compare: no files
   EXPECT_FALSE(fs::exists(dir / "none"));
   fs::remove_all(dir);

@@ -20,13 +20,16 @@ using Curve = std::map<long, double>;  // env step -> mean return
 
 struct Reference {
   std::string of;      // "published" or the control method whose curve it is
-  double target;
+  double target;       // NaN: a ratio without a target (the row's target and met stay empty)
 };
 
-// Which curve each method is held against, and how close it should come.
+// Which curve each method is held against, and how close it should come. DisentanGAIL (its
+// state learner, and its image learner under the run directory disentangail-pixels) gets a
+// ratio against drq, the pixel SAC core, but no target: issue 16 sets none for it.
 const std::map<std::string, Reference>& references() {
   static const std::map<std::string, Reference> r = {{"dreamer", {"published", 0.7}}, {"drq", {"published", 0.7}}, {"vmail", {"dreamer", 0.7}},
-                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}}};
+                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}},     {"disentangail", {"drq", NAN}},
+                                                     {"disentangail-pixels", {"drq", NAN}}};
   return r;
 }
 
@@ -93,8 +96,9 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
       if (!std::isnan(at(theirs->second, last))) compared[last] = {mine->second.at(last), at(theirs->second, last)};
       for (const auto& [step, pair] : compared) {
         const double ratio = pair.second != 0 ? pair.first / pair.second : NAN;
+        const bool has_target = !std::isnan(ref.target);
         table += std::string(env) + "," + method + "," + std::to_string(step) + "," + f4(pair.first) + "," + f4(pair.second) + "," + source + "," + f4(ratio) +
-                 "," + f4(ref.target) + "," + (ratio >= ref.target ? "1" : "0") + "\n";
+                 "," + (has_target ? f4(ref.target) : "") + "," + (has_target ? (ratio >= ref.target ? "1" : "0") : "") + "\n";
         ++n;
       }
       if (is_published && !compared.empty())

@@ -410,7 +410,9 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
       const json config = stored.at("resolved");
       const json data = stored.value("data", json::object());
       agents::DataPaths paths{data.value("expert_demos", ""), data.value("prior_expert_view", ""), data.value("prior_agent_view", "")};
-      if (!fs::exists(r->dir / "policy.pt") || !find_method(r->method).needs.images) continue;  // nothing to show
+      // The method as trained (a run directory may carry another name: disentangail-pixels).
+      const std::string trained = config.value("method", r->method);
+      if (!fs::exists(r->dir / "policy.pt") || !find_method(trained).needs.images) continue;  // nothing to show
       std::unique_ptr<agents::Learner> learner;
       try {
         learner = make_learner(config, paths);
@@ -420,7 +422,7 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
         std::fprintf(stderr, "report: no strip row for %s: %s\n", r->dir.c_str(), why.substr(0, why.find('\n')).c_str());
         continue;
       }
-      const agents::MethodInfo& method = find_method(r->method);
+      const agents::MethodInfo& method = find_method(trained);
       sim::Env env(make_env_config(config, method.needs));
       sim::Observation obs = env.reset(eval_episode_seed(config.at("seed").get<std::uint64_t>(), 0));
       learner->begin_episode(obs, true);
@@ -487,7 +489,8 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
               continue;
             }
             const json config = read_json_file(seed.path() / "config.json");
-            r.privileged = is_privileged(r.method, config.value("resolved", json::object()).value("agent", json::object()));
+            const json resolved = config.value("resolved", json::object());
+            r.privileged = is_privileged(resolved.value("method", r.method), resolved.value("agent", json::object()));
             r.evals = read_evals(seed.path() / "eval.csv");
             if (r.evals.empty()) throw UsageError("no evaluations");
             r.episodes_by_step = read_episode_returns(seed.path() / "eval_episodes.csv");
