@@ -41,11 +41,11 @@ double gemm_peak_gflops(bool bf16, int n = 1024, int reps = 5);
 
 // LibTorch's op-level profiler around a region: start, run, stop. The stop returns the `top`
 // ops by self time (time inside the op less the ops it called), one JSON object each:
-// {"op", "calls", "self_ms", "total_ms", "max_self_ms"} (the last: the longest single call's
-// self time, which tells one stall from a steady cost; the profiler allocates its event list
-// in blocks of 65,536 and the call that opens a block carries that stall), summed over the region. With `by_shapes` an op is
-// told apart by its input shapes too (the op name then ends in them), to find which call of a
-// common op (a cast, a product) costs.
+// {"op", "calls", "self_ms", "total_ms", "max_self_ms"}, summed over the region. max_self_ms is
+// the longest single call's self time: it tells one stall from a steady cost (the profiler
+// allocates its event list in blocks of 65,536, and the call that opens a block carries that
+// stall). With `by_shapes` an op is told apart by its input shapes too (the op name then ends in
+// them), to find which call of a common op (a cast, a product) costs.
 void start_op_profile(bool by_shapes = false);
 nlohmann::json stop_op_profile(int top);
 

@@ -170,7 +170,7 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
   std::ofstream(dir / "published.in") << "env,method,env_step,published_mean,seeds,source\n"
                                       << "cheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\ncheetah,drq,100000,200,10,paper B\n";
   auto run = [](const std::string& method, const std::string& view, std::vector<std::pair<long, double>> curve) {
-    RunRecord r{"cheetah", method, view, 0, {}, false, {}};
+    RunRecord r{.env = "cheetah", .method = method, .view = view};
     for (auto [step, ret] : curve) r.evals.push_back({step, ret, 0.0, 5, 0, 0, 3, 90, -45});
     return r;
   };
@@ -195,6 +195,26 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
             "cheetah,drq,100000,200,10,paper B\n");
   EXPECT_EQ(write_calibration_report({runs[1]}, dir / "published.in", dir / "none"), 0);  // nothing to compare: no files
   EXPECT_FALSE(fs::exists(dir / "none"));
+  fs::remove_all(dir);
+}
+
+// A run whose directory names it otherwise than its method (DisentanGAIL's image learner under
+// disentangail-pixels) is held against its method's reference, under its directory's name.
+TEST(Report, CalibrationRowOfARenamedRunFollowsItsTrainedMethod) {
+  const fs::path dir = fresh_dir("calibration-renamed");
+  fs::create_directories(dir);
+  std::ofstream(dir / "published.in") << "env,method,env_step,published_mean,seeds,source\n";
+  auto run = [](const std::string& name, const std::string& trained, double ret) {
+    RunRecord r{.env = "cheetah", .method = name, .view = "d3a90e-45", .trained_method = trained};
+    for (auto [step, v] : std::vector<std::pair<long, double>>{{0, 0}, {100000, ret}}) r.evals.push_back({step, v, 0.0, 5, 0, 0, 3, 90, -45});
+    return r;
+  };
+  ASSERT_EQ(write_calibration_report({run("drq", "", 100), run("disentangail-pixels", "disentangail", 20), run("pixels-of-nothing", "bc", 5)},
+                                     dir / "published.in", dir),
+            1);
+  EXPECT_EQ(slurp(dir / "published.csv"),
+            "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n"
+            "cheetah,disentangail-pixels,100000,20.0000,100.0000,this suite: drq from the expert view,0.2000,,\n");
   fs::remove_all(dir);
 }
 

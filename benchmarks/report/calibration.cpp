@@ -23,13 +23,13 @@ struct Reference {
   double target;       // NaN: a ratio without a target (the row's target and met stay empty)
 };
 
-// Which curve each method is held against, and how close it should come. DisentanGAIL (its
-// state learner, and its image learner under the run directory disentangail-pixels) gets a
-// ratio against drq, the pixel SAC core, but no target: issue 16 sets none for it.
+// Which curve each trained method is held against, and how close it should come (a run whose
+// directory names it otherwise, e.g. DisentanGAIL's image learner, gets its method's row under
+// the directory's name). DisentanGAIL gets a ratio against drq, the pixel SAC core, but no
+// target: issue 16 sets none for it.
 const std::map<std::string, Reference>& references() {
   static const std::map<std::string, Reference> r = {{"dreamer", {"published", 0.7}}, {"drq", {"published", 0.7}}, {"vmail", {"dreamer", 0.7}},
-                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}},     {"disentangail", {"drq", NAN}},
-                                                     {"disentangail-pixels", {"drq", NAN}}};
+                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}},     {"disentangail", {"drq", NAN}}};
   return r;
 }
 
@@ -49,9 +49,11 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
   // Ours: the expert-view runs, mean over seeds at each evaluation step they all share.
   std::map<std::pair<std::string, std::string>, std::map<long, std::pair<double, int>>> sums;
   std::map<std::pair<std::string, std::string>, int> seeds;
+  std::map<std::string, std::string> trained;  // run name -> the method it trained
   for (const RunRecord& r : runs) {
     if (r.view != "d3a90e-45") continue;
     ++seeds[{r.env, r.method}];
+    trained[r.method] = r.trained();
     for (const auto& e : r.evals) {
       auto& s = sums[{r.env, r.method}][e.env_step];
       s.first += e.return_mean, ++s.second;
@@ -80,14 +82,16 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
   std::string points = "env,method,env_step,published_mean,seeds,source\n";
   int n = 0;
   for (const char* env : {"walker", "cheetah"})
-    for (const auto& [method, ref] : references()) {
-      const auto mine = ours.find({env, method});
-      if (mine == ours.end()) continue;
+    for (auto mine = ours.begin(); mine != ours.end(); ++mine) {
+      const std::string& method = mine->first.second;  // the run's name
+      const auto reference = references().find(trained.at(method));
+      if (mine->first.first != env || reference == references().end()) continue;
+      const Reference& ref = reference->second;
       const bool is_published = ref.of == "published";
       const auto& theirs_map = is_published ? published : ours;
-      const auto theirs = theirs_map.find({env, is_published ? method : ref.of});
+      const auto theirs = theirs_map.find({env, is_published ? reference->first : ref.of});
       if (theirs == theirs_map.end()) continue;
-      const std::string source = is_published ? sources[{env, method}] : "this suite: " + ref.of + " from the expert view";
+      const std::string source = is_published ? sources[{env, reference->first}] : "this suite: " + ref.of + " from the expert view";
       // The reference's steps inside our curve, and our last step.
       std::map<long, std::pair<double, double>> compared;
       for (const auto& [step, value] : theirs->second)
@@ -102,7 +106,7 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
         ++n;
       }
       if (is_published && !compared.empty())
-        for (const auto& r : published_rows[{env, method}]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
+        for (const auto& r : published_rows[{env, reference->first}]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
     }
   if (n == 0) return 0;
   write_file_atomic(out / "published.csv", table);

@@ -410,9 +410,7 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
       const json config = stored.at("resolved");
       const json data = stored.value("data", json::object());
       agents::DataPaths paths{data.value("expert_demos", ""), data.value("prior_expert_view", ""), data.value("prior_agent_view", "")};
-      // The method as trained (a run directory may carry another name: disentangail-pixels).
-      const std::string trained = config.value("method", r->method);
-      if (!fs::exists(r->dir / "policy.pt") || !find_method(trained).needs.images) continue;  // nothing to show
+      if (!fs::exists(r->dir / "policy.pt") || !find_method(r->trained()).needs.images) continue;  // nothing to show
       std::unique_ptr<agents::Learner> learner;
       try {
         learner = make_learner(config, paths);
@@ -422,7 +420,7 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
         std::fprintf(stderr, "report: no strip row for %s: %s\n", r->dir.c_str(), why.substr(0, why.find('\n')).c_str());
         continue;
       }
-      const agents::MethodInfo& method = find_method(trained);
+      const agents::MethodInfo& method = find_method(r->trained());
       sim::Env env(make_env_config(config, method.needs));
       sim::Observation obs = env.reset(eval_episode_seed(config.at("seed").get<std::uint64_t>(), 0));
       learner->begin_episode(obs, true);
@@ -480,7 +478,7 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
         for (const auto& seed : fs::directory_iterator(view.path())) {
           const std::string s = seed.path().filename().string();
           if (!seed.is_directory() || s.rfind("seed", 0) != 0) continue;
-          RunRecord r{env.path().filename().string(), method.path().filename().string(), view.path().filename().string(), 0, seed.path(), false, {}};
+          RunRecord r{.env = env.path().filename().string(), .method = method.path().filename().string(), .view = view.path().filename().string(), .dir = seed.path()};
           try {
             r.seed = std::stoi(s.substr(4));
             const json status = read_json_file(seed.path() / "status.json");
@@ -490,7 +488,8 @@ std::vector<RunRecord> find_finished_runs(const fs::path& root, int* skipped) {
             }
             const json config = read_json_file(seed.path() / "config.json");
             const json resolved = config.value("resolved", json::object());
-            r.privileged = is_privileged(resolved.value("method", r.method), resolved.value("agent", json::object()));
+            if (const std::string m = resolved.value("method", r.method); m != r.method) r.trained_method = m;
+            r.privileged = is_privileged(r.trained(), resolved.value("agent", json::object()));
             r.evals = read_evals(seed.path() / "eval.csv");
             if (r.evals.empty()) throw UsageError("no evaluations");
             r.episodes_by_step = read_episode_returns(seed.path() / "eval_episodes.csv");

@@ -11,9 +11,9 @@ namespace sb::bench {
 
 // One finished run directory <root>/<env>/<method>/<view>/seed<k>, its eval.csv read in.
 struct RunRecord {
-  std::string env, method, view;
+  std::string env{}, method{}, view{};
   int seed = 0;
-  std::filesystem::path dir;
+  std::filesystem::path dir{};
   bool privileged = false;  // the learner saw true states (DisentanGAIL's default)
   struct Eval {
     long env_step;
@@ -21,9 +21,13 @@ struct RunRecord {
     int episodes;
     double view_error_start, view_error_final, camera_d, camera_a, camera_e;
   };
-  std::vector<Eval> evals;
-  std::vector<double> final_episodes;  // the last evaluation's per-episode returns (eval_episodes.csv; empty for older runs)
-  std::map<long, std::vector<double>> episodes_by_step;  // every evaluation's, by env step (the same file)
+  std::vector<Eval> evals{};
+  std::vector<double> final_episodes{};  // the last evaluation's per-episode returns (eval_episodes.csv; empty for older runs)
+  std::map<long, std::vector<double>> episodes_by_step{};  // every evaluation's, by env step (the same file)
+  // The method the run trained, from its config.json, when its directory names it otherwise
+  // (e.g. disentangail-pixels, DisentanGAIL with its image learner); empty: `method`.
+  std::string trained_method{};
+  const std::string& trained() const { return trained_method.empty() ? method : trained_method; }
 };
 
 // Every finished run under `root` (= runs/<name>); unfinished or broken ones are counted in
