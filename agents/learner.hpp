@@ -130,6 +130,10 @@ struct MethodInfo {
   // Whether a run with this resolved agent config learns from the simulator's true state rather
   // than images alone (flagged `privileged` in every report table).
   std::function<bool(const nlohmann::json& agent)> privileged = [](const nlohmann::json&) { return false; };
+  // Config overrides ("agent.key=value") that restore the paper's own form where this method's
+  // defaults depart from it on measured evidence (issue 15's camera defaults); `ablation` runs
+  // them as its `paper-literal` variant. Empty: the defaults are the paper's.
+  std::vector<std::string> paper_literal;
 };
 
 }  // namespace sb::agents

@@ -114,10 +114,7 @@ ship() {
     [[ -f $s ]] && grep -q '"finished"' "$s" || continue
     d=$(dirname "$s")
     scripts/ship-runs.sh "$d" >/dev/null
-    local pol=results/main/policies/${d#runs/main/}
-    if [[ -f $d/policy.pt && ! -f $pol/policy.pt ]]; then
-      mkdir -p "$pol" && cp "$d/config.json" "$pol/config.json" && cp "$d/policy.pt" "$pol/policy.pt.tmp" && mv "$pol/policy.pt.tmp" "$pol/policy.pt"
-    fi
+    [[ -f $d/policy.pt ]] && scripts/ship-policy.sh "$d" "results/main/policies/${d#runs/main/}" >/dev/null
   done
   progress >/dev/null
 }

@@ -6,18 +6,18 @@
 # directory would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (session 13):
-#   issue 15 item 4: the 100k camera study of combo2-camhead1, its walker half (cheetah finished
-#                    in session 13; its training view d5a60e-20 converged from all four views);
-#                    round 10's 30k screens (camera head 3, seeds 0 and 1; started in session 13)
+# In flight (session 14):
+#   issue 15 item 4: the 100k camera study of combo2-camhead1 (now the active-camera methods'
+#                    default), its walker half (cheetah finished in session 13), and V-MAIL-AS
+#                    with the same switches on cheetah ("reported beside it"; started in session 14)
 #   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels), b (disentangail) and
 #                    c (walker dreamer 300k)
+# Finished and off the list: round 10's 30k screens (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
   "study|scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
-  "r10-s0|nice -n 5 scripts/issue15-screen.sh 10 camhead3"
-  "r10-s1|nice -n 5 scripts/issue15-screen.sh 10 camhead3-seed1"
+  "study-vmas|scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 vmail-as"
   "cal-a|scripts/issue16-runs.sh 40990f6 calibration-a"
   "cal-b|scripts/issue16-runs.sh 40990f6 calibration-b"
   "cal-c|scripts/issue16-runs.sh 40990f6 calibration-c"

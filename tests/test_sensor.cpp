@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <filesystem>
 #include <set>
@@ -12,11 +13,13 @@
 #include "agents/sensor/discriminator.hpp"
 #include "agents/sensor/objectives.hpp"
 #include "agents/sensor/sensor_agent.hpp"
+#include "agents/sensor/sensor_config.hpp"
 #include "benchmarks/harness/config.hpp"
 #include "benchmarks/harness/csv.hpp"
 #include "benchmarks/harness/datasets.hpp"
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/harness/usage_error.hpp"
 #include "tests/learner_checks.hpp"
 
 using namespace sb;
@@ -243,7 +246,7 @@ TEST(SensorAgent, FreshCameraPolicyStartsStill) {
     EXPECT_THROW(camera_axis_spreads(method, 1e-3, false, {{"sensor_expl_noise_axes", {0.5, -0.1, 0.5}}}), std::invalid_argument);
     // The prefill's camera actions scale with prefill_sensor_scale (0: the camera stays still).
     EXPECT_EQ(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 0.0}}), 0.0);
-    EXPECT_GT(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor_scale", 1.0}}), 0.4);
+    EXPECT_GT(camera_action_spread(method, 0.1, false, {{"prefill", 1000}, {"prefill_sensor", "uniform"}, {"prefill_sensor_scale", 1.0}}), 0.4);
     // sensor_eval = sample: the evaluation policy draws its camera actions (mode: exactly 0).
     EXPECT_EQ(camera_action_spread(method, 0.5, true, {{"sensor_eval", "mode"}}), 0.0);
     EXPECT_GT(camera_action_spread(method, 0.5, true, {{"sensor_eval", "sample"}}), 0.1);
@@ -432,6 +435,44 @@ struct MethodRunTest : ::testing::Test {
 
 }  // namespace
 
+// Issue 15's camera defaults: the active-camera methods start from what the camera study
+// chose, and their paper_literal overrides (the `paper-literal` ablation variant) give back the
+// paper's form of exactly those keys; the fixed-camera methods keep the paper's and have none.
+TEST(Methods, ActiveCameraDefaultsAreTheStudysChoiceAndPaperLiteralRestoresThePaper) {
+  const agents::sensor::SensorConfig paper;
+  for (const char* method : {"sensor", "sensor-decoupled", "vmail-as"}) {
+    SCOPED_TRACE(method);
+    const auto& m = bench::find_method(method);
+    const auto chosen = agents::sensor::parse_sensor_config(bench::resolve_config(m, "cheetah", "d5a60e-20", 0, "small", {})["agent"]);
+    EXPECT_EQ(chosen.reward, "logit");
+    EXPECT_TRUE(chosen.bootstrap);
+    EXPECT_EQ(chosen.return_kind, "lambda");
+    EXPECT_EQ(chosen.target_critic_every, 100);
+    EXPECT_EQ(chosen.prefill_sensor, "sweep");
+    EXPECT_EQ(chosen.camera_head, 1.0);
+    ASSERT_FALSE(m.paper_literal.empty());
+    const auto literal = agents::sensor::parse_sensor_config(bench::resolve_config(m, "cheetah", "d5a60e-20", 0, "small", m.paper_literal)["agent"]);
+    EXPECT_EQ(literal.reward, std::string(method) == "vmail-as" ? "prob" : "log");
+    EXPECT_EQ(literal.bootstrap, std::string(method) != "vmail-as");
+    EXPECT_EQ(literal.return_kind, paper.return_kind);
+    EXPECT_EQ(literal.target_critic_every, paper.target_critic_every);
+    EXPECT_EQ(literal.prefill_sensor, paper.prefill_sensor);
+    EXPECT_EQ(literal.camera_head, paper.camera_head);
+    // Nothing else moves: the two configs differ only in the keys the overrides name.
+    nlohmann::json a = chosen, b = literal;
+    for (const char* key : {"reward", "bootstrap", "return_kind", "target_critic_every", "prefill_sensor", "camera_head"}) a.erase(key), b.erase(key);
+    EXPECT_EQ(a, b);
+  }
+  for (const char* method : {"vmail", "dreamer"}) {
+    SCOPED_TRACE(method);
+    const auto& m = bench::find_method(method);
+    EXPECT_TRUE(m.paper_literal.empty());
+    const auto c = agents::sensor::parse_sensor_config(bench::resolve_config(m, "cheetah", "expert", 0, "small", {})["agent"]);
+    EXPECT_EQ(c.prefill_sensor, paper.prefill_sensor);
+    EXPECT_EQ(c.camera_head, paper.camera_head);
+  }
+}
+
 TEST_F(MethodRunTest, EveryRegisteredMethodRunsOnSmoke) {
   for (const auto& m : bench::methods()) {
     SCOPED_TRACE(m.name);
@@ -520,6 +561,43 @@ TEST_F(MethodRunTest, ConfigOfAnOlderRunWithoutANewerKeyStillLoads) {
   EXPECT_NO_THROW(bench::make_learner(cfg, data));
   cfg["agent"]["batch_size"] = "eight";  // a stored value still wins over the default, and is checked
   EXPECT_ANY_THROW(bench::make_learner(cfg, data));
+}
+
+// A run made before agent.camera_head existed stores no value for it and ran without the head;
+// its default is 1 since issue 15's choice, yet such a run loads without one (as it ran) and a
+// resume under the new defaults is refused, naming the key, instead of silently adding the head.
+TEST_F(MethodRunTest, OlderRunWithoutAKeyWhoseDefaultChangedLoadsAndResumesAsItRan) {
+  const auto& sensor = bench::find_method("sensor");
+  nlohmann::json old = bench::resolve_config(sensor, "walker", "d5a60e-20", 0, "smoke", sensor.paper_literal);
+  old["agent"].erase("camera_head");
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  const fs::path saved = dir / "older-run-checkpoint", saved_now = dir / "newer-run-checkpoint";
+  fs::create_directories(saved);
+  fs::create_directories(saved_now);
+  bench::make_learner(old, data)->save(saved);
+  EXPECT_FALSE(fs::exists(saved / "camera_head.pt"));
+  nlohmann::json now = old;
+  now["agent"]["camera_head"] = 1.0;  // the stored key wins: a new run keeps its head
+  bench::make_learner(now, data)->save(saved_now);
+  EXPECT_TRUE(fs::exists(saved_now / "camera_head.pt"));
+
+  const fs::path run = dir / "older-run";
+  fs::create_directories(run);
+  bench::write_json_file(run / "config.json", {{"resolved", old}});
+  bench::RunRequest req;
+  req.dir = run;
+  req.resume = true;
+  req.data = data;
+  std::vector<std::string> as_it_ran = sensor.paper_literal;
+  as_it_ran.erase(std::remove(as_it_ran.begin(), as_it_ran.end(), std::string("agent.camera_head=0")), as_it_ran.end());
+  req.config = bench::resolve_config(sensor, "walker", "d5a60e-20", 0, "smoke", as_it_ran);  // camera_head: the new default, 1
+  try {
+    bench::run_training(req);
+    ADD_FAILURE() << "a resume that adds the camera head was accepted";
+  } catch (const bench::UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("/agent/camera_head"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {

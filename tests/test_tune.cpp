@@ -221,11 +221,15 @@ TEST(Ablation, PlanListsThePaperVariantsAsMatrixCells) {
   std::string out;
   ASSERT_EQ(run_captured({"ablation", "--env", "walker", "--view", "d5a60e-20", "--preset", "smoke", "--runs", runs.string(), "--plan"}, &out), 0);
   for (const char* label : {"\tSENSOR\t", "\tw/o SA\t", "\tw/o R\t", "\tw/o R&SA\t", "\tw/o DE\t", "\tDE-(5,1)\t", "\tDE-(5,5)\t", "\tDE-(10,5)\t",
-                            "\teps0=0.01\t", "\teps0=1\t", "\teps0=2\t"})
+                            "\teps0=0.01\t", "\teps0=1\t", "\teps0=2\t", "\tpaper-literal\t"})
     EXPECT_NE(out.find(label), std::string::npos) << label;
   EXPECT_NE(out.find("agent.separate_actors=false agent.eps0=0\t"), std::string::npos);
+  // paper-literal: the paper's form of the keys where SENSOR's defaults depart from it (issue 15).
+  EXPECT_NE(out.find("\tagent.reward=log agent.bootstrap=true agent.return_kind=kstep agent.target_critic_every=0 agent.prefill_sensor=uniform "
+                     "agent.camera_head=0\t"),
+            std::string::npos);
   EXPECT_NE(out.find((runs / "ablation/walker/sensor/DE-10-5/d5a60e-20/seed0").string()), std::string::npos);
-  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 12);  // header + 11 variants x 1 seed
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 13);  // header + 11 paper variants + paper-literal, x 1 seed
   EXPECT_FALSE(fs::exists(runs));                           // --plan runs nothing
   // Cheetah's default start view is the paper's d1a120e-30; a subset by directory name.
   ASSERT_EQ(run_captured({"ablation", "--env", "cheetah", "--preset", "smoke", "--seeds", "2", "--variants", "SENSOR,DE-5-1", "--runs", runs.string(), "--plan"}, &out), 0);

@@ -376,11 +376,35 @@ MethodInfo make_method(const std::string& name, const std::string& summary, bool
   m.needs = {.images = true, .active_camera = active};
   m.needs_expert_demos = true;
   m.defaults = [=] {
+    SensorConfig c{.active_sensing = active, .separate_actors = separate, .decoupled = decoupled, .ensemble = ens, .eps0 = eps0,
+                   .reward = reward, .bootstrap = bootstrap};
+    // The active-camera methods' defaults depart from the paper where issue 15's camera study
+    // measured it (results/camera/, README "Methods"): the paper's form sends the camera to a
+    // range corner from every hard view; with these the 100k cheetah study's camera converges to
+    // one point near the expert view from all four views (for one of the two training views).
+    // A zero-centred reward (D's logit), Dreamer's lambda-return with a slow target critic, a
+    // prefill whose camera sweeps a box instead of random-walking into the corners, and a head
+    // that makes the world model's GRU state carry the camera pose.
+    if (active) {
+      c.reward = "logit";
+      c.bootstrap = true;
+      c.return_kind = "lambda";
+      c.target_critic_every = 100;
+      c.prefill_sensor = "sweep";
+      c.camera_head = 1.0;
+    }
     // V-MAIL's schedule: train every 1000 env steps; the presets set the number of updates.
-    return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}},
-                {"agent", SensorConfig{.active_sensing = active, .separate_actors = separate, .decoupled = decoupled, .ensemble = ens,
-                                       .eps0 = eps0, .reward = reward, .bootstrap = bootstrap}}};
+    return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}}, {"agent", c}};
   };
+  if (active) {
+    const SensorConfig paper;  // the struct's own defaults are the paper's form of these keys
+    m.paper_literal = {"agent.reward=" + reward,
+                       std::string("agent.bootstrap=") + (bootstrap ? "true" : "false"),
+                       "agent.return_kind=" + paper.return_kind,
+                       "agent.target_critic_every=" + std::to_string(paper.target_critic_every),
+                       "agent.prefill_sensor=" + paper.prefill_sensor,
+                       "agent.camera_head=0"};
+  }
   m.make = [](const LearnerContext& ctx) { return std::make_unique<sensor::SensorAgent>(ctx); };
   return m;
 }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "benchmarks/harness/methods.hpp"
 #include "benchmarks/harness/user_input.hpp"
 #include "benchmarks/harness/usage_error.hpp"
 #include "benchmarks/cli/commands.hpp"
@@ -26,6 +27,15 @@ struct AblationOptions {
   bool plan = false, quiet = false;
 };
 
+// The paper's set plus, where the method's defaults depart from the paper (issue 15's camera
+// defaults), `paper-literal`: the paper's own form, run beside them so the departure is measured.
+std::vector<Variant> ablation_variants(const std::string& method) {
+  std::vector<Variant> v = paper_ablation_variants();
+  const auto& literal = find_method(method).paper_literal;
+  if (!literal.empty()) v.push_back({"paper-literal", literal, variant_dir_name("paper-literal")});
+  return v;
+}
+
 void run_ablation(const AblationOptions& o) {
   MatrixSpec spec;
   spec.preset = o.preset;
@@ -37,14 +47,15 @@ void run_ablation(const AblationOptions& o) {
   spec.seeds = o.seeds;
   spec.sets = o.sets;
   const std::vector<std::string> only = split_lists(o.only);
+  const std::vector<Variant> variants = ablation_variants(o.method);
   std::string known;
-  for (const auto& v : paper_ablation_variants()) known += (known.empty() ? "" : ", ") + v.dir;
+  for (const auto& v : variants) known += (known.empty() ? "" : ", ") + v.dir;
   for (const auto& name : only) {
     bool found = false;
-    for (const auto& v : paper_ablation_variants()) found = found || v.dir == name;
+    for (const auto& v : variants) found = found || v.dir == name;
     if (!found) throw UsageError("unknown ablation variant '" + name + "' (known: " + known + ")");
   }
-  for (const auto& v : paper_ablation_variants())
+  for (const auto& v : variants)
     if (only.empty() || std::find(only.begin(), only.end(), v.dir) != only.end()) spec.variants.push_back(format_variant(v));
   spec = complete_spec(spec);
   if (spec.views.size() != 1) throw UsageError("ablation takes one start view, got " + std::to_string(spec.views.size()));
@@ -81,7 +92,8 @@ void add_ablation_command(CLI::App& app) {
       "ablation",
       "Run the paper's ablation set on SENSOR as matrix cells in RUNS/NAME/<env>/<method>/<variant>/<view>/seed<k>: SENSOR (DE-(5,3), "
       "eps0 0.1), w/o SA, w/o R, w/o R&SA, w/o DE, DE-(5,1), DE-(5,5), DE-(10,5), eps0=0.01, eps0=1, eps0=2 (eps0=0 is w/o R, "
-      "eps0=0.1 is SENSOR). Finished cells are skipped, partial ones resumed; `sensorbench report --name NAME` tabulates them");
+      "eps0=0.1 is SENSOR), and paper-literal (the paper's reward, return, prefill and world model where the suite's camera defaults depart "
+      "from them: README \"Methods\"). Finished cells are skipped, partial ones resumed; `sensorbench report --name NAME` tabulates them");
   cmd->add_option("--env", o->env, "walker or cheetah")->capture_default_str();
   cmd->add_option("--view", o->view, "start view (default: the paper's, walker d5a60e-20, cheetah d1a120e-30)");
   cmd->add_option("--method", o->method, "the method the variants modify")->capture_default_str();

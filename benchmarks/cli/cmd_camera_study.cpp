@@ -184,9 +184,9 @@ void write_screen_table(const fs::path& runs, const std::string& baseline, const
   for (const auto& [name, d] : dirs) {
     const json cfg = read_json_file(d / "config.json").at("resolved");
     std::string changes;
-    // A key added to the code after the baseline ran is absent from its config; at its default
-    // it is no change (the baseline behaved as the default does).
-    const json defaults = default_config(find_method(cfg.at("method").get<std::string>()));  // the harness's keys too
+    // A key added to the code after the baseline ran is absent from its config; at the value the
+    // baseline ran with (older_run_defaults) it is no change.
+    const json defaults = older_run_defaults(find_method(cfg.at("method").get<std::string>()));  // the harness's keys too
     for (const json& op : json::diff(base, cfg)) {
       const std::string path = op.value("path", std::string());
       if (path == "/run/env_steps" || path == "/run/threads") continue;

@@ -65,7 +65,7 @@ void write_study(const fs::path& dir, const std::string& title, const std::vecto
   for (const auto& p : params) csv += p.kind == TuneParam::Kind::kEnsemble ? ",N1,N2" : "," + p.name;
   csv += ",objective,best_objective,cached,run_dir\n";
   double best = -INFINITY;
-  Series objective{"objective", {}, {}, {}, false, {}}, best_so_far{"best so far", {}, {}, {}, true, {}};
+  Series objective{"objective", {}, {}, {}, false, {}, {}, {}}, best_so_far{"best so far", {}, {}, {}, true, {}, {}, {}};
   for (std::size_t i = 0; i < trials.size(); ++i) {
     const Trial& t = trials[i];
     if (t.objective > best) best = t.objective;

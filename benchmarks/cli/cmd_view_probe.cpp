@@ -132,13 +132,18 @@ void run_view_probe(const ViewProbeOptions& o) {
   for (std::size_t k = 0; k < sweep.views.size(); ++k) {
     const sim::Viewpoint& view = sweep.views[k];
     const std::string spec = sim::format_viewpoint(view);
-    const std::vector<agents::Episode> at_view = record(view);
+    // The expert view's own row reuses the expert episodes and their scores: D's input is a
+    // posterior draw, so a second scoring would differ by sampling noise, and the fractions'
+    // reference (expert_mean) must be exactly that row's d_mean.
+    const bool at_home = view == sim::kExpertView;
+    const std::vector<agents::Episode> recorded = at_home ? std::vector<agents::Episode>{} : record(view);
+    const std::vector<agents::Episode>& at_view = at_home ? at_expert : recorded;
     const auto to_view = camera_moves(sim::kExpertView, view, scale), to_expert = camera_moves(view, sim::kExpertView, scale);
     const long steps = static_cast<long>(to_view.size());
     std::vector<double> scores, from_expert, back_home;
     double real_end = 0, expert_end = 0;
     for (std::size_t e = 0; e < at_view.size(); ++e) {
-      const std::vector<double> s = scores_of(at_view[e]);
+      const std::vector<double> s = at_home ? expert_scores[e] : scores_of(at_view[e]);
       scores.insert(scores.end(), s.begin(), s.end());
       const std::vector<double> im_away = learner->imagined_discriminator_scores(at_expert[e], to_view, kStride);
       const std::vector<double> im_home = learner->imagined_discriminator_scores(at_view[e], to_expert, kStride);

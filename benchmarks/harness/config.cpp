@@ -175,6 +175,12 @@ json default_config(const agents::MethodInfo& method) {
   return cfg;
 }
 
+json older_run_defaults(const agents::MethodInfo& method) {
+  json cfg = default_config(method);
+  for (const auto& s : method.paper_literal) overlay(cfg, parse_set(s));
+  return cfg;
+}
+
 json resolve_config(const agents::MethodInfo& method, const std::string& env, const std::string& view, std::uint64_t seed,
                     const std::string& preset_name, const std::vector<std::string>& sets) {
   json cfg = default_config(method);

@@ -17,6 +17,12 @@ nlohmann::json harness_defaults();
 // A method's config before any preset or --set: the harness defaults with the method's own.
 nlohmann::json default_config(const agents::MethodInfo& method);
 
+// What an older run directory ran with for keys its config.json does not store (they were added
+// to the code after it was made): each new key's default reproduced the old behaviour, except
+// the keys whose default later changed on evidence (MethodInfo::paper_literal), which ran at
+// their earlier value, the paper's. Used where a stored run is loaded or resumed.
+nlohmann::json older_run_defaults(const agents::MethodInfo& method);
+
 // Overlays `over` onto `base`; throws UsageError naming the key path ("agent.eps0") of an
 // unknown key or a value of the wrong type.
 void overlay(nlohmann::json& base, const nlohmann::json& over, const std::string& path = "");

@@ -177,9 +177,10 @@ json comparable(json cfg) {
 }
 
 // The key paths in which `current` differs from a stored run's config. A key added to the code
-// after the run was made is absent from its stored config, and the run behaved as the key's
-// default does (new keys default to the old behaviour), so an added key at its default is no
-// change; at any other value it is.
+// after the run was made is absent from its stored config, and the run behaved as `defaults`
+// (older_run_defaults: what such a run ran with) says, so an added key at that value is no
+// change; at any other value it is (e.g. agent.camera_head, whose default became 1 after it was
+// added at 0: resuming a run without it needs --set agent.camera_head=0).
 std::vector<std::string> config_changes(const json& stored, const json& current, const json& defaults) {
   std::vector<std::string> changes;
   for (const json& op : json::diff(comparable(stored), comparable(current))) {
@@ -235,9 +236,9 @@ std::unique_ptr<agents::Learner> make_learner(const json& config, const agents::
   ec.render = false;  // only the spec is needed here
   const sim::Env probe(ec);
   agents::LearnerContext ctx;
-  // Keys added to a method after a run was made take their defaults, so older run directories
-  // still load (for eval, strips, robustness); every stored key keeps its value.
-  ctx.config = method.defaults().at("agent");
+  // Keys added to a method after a run was made take what the run ran with (older_run_defaults),
+  // so older run directories still load (for eval, strips, robustness); every stored key keeps its value.
+  ctx.config = older_run_defaults(method).at("agent");
   ctx.config.merge_patch(config.at("agent"));
   ctx.env = make_env_spec(probe);
   ctx.data = data;
@@ -326,7 +327,7 @@ void run_training(const RunRequest& req) {
   if (existing) {
     json stored = read_json_file(config_file);
     json stored_resolved = stored.value("resolved", json::object());
-    const std::vector<std::string> changes = config_changes(stored_resolved, config, default_config(method));
+    const std::vector<std::string> changes = config_changes(stored_resolved, config, older_run_defaults(method));
     if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
   }
   const bool fresh_dir = !fs::exists(dir);
