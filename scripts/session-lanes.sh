@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The background work in flight, started with one command at the start of a session (a session's
 # processes die with it): every piece is resumable and skips what has finished, so it goes on from
-# the newest checkpoints. One thread per run, the calibration lanes niced 5 below the camera
-# study (issue 15 comes first). Logs in /tmp/lanes/. Never start it twice at once: two processes on one run
-# directory would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
+# the newest checkpoints. One thread per run, the calibration lanes niced 10 below the camera
+# studies (issue 15 comes first: its walker and V-MAIL-AS studies are what it waits on; session
+# 14). Logs in /tmp/lanes/. Never start it twice at once: two processes on one run directory
+# would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
 # In flight (session 14):
@@ -18,9 +19,9 @@ cd "$(dirname "$0")/.."
 jobs=(
   "study|scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
   "study-vmas|scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 vmail-as"
-  "cal-a|scripts/issue16-runs.sh 40990f6 calibration-a"
-  "cal-b|scripts/issue16-runs.sh 40990f6 calibration-b"
-  "cal-c|scripts/issue16-runs.sh 40990f6 calibration-c"
+  "cal-a|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-a"
+  "cal-b|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-b"
+  "cal-c|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-c"
 )
 mkdir -p /tmp/lanes
 for j in "${jobs[@]}"; do
