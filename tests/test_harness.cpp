@@ -185,11 +185,22 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   ASSERT_EQ(run_binary(with({"--out", a.string()})), 0);
   // Kill it with SIGKILL once it has written its second checkpoint.
   ASSERT_NO_FATAL_FAILURE(kill_at_checkpoint(with({"--out", b.string()}), b, {400, 500}, 30000));
-  EXPECT_EQ(read_json_file(b / "status.json")["state"], "running");
+  const json killed = read_json_file(b / "status.json");
+  EXPECT_EQ(killed["state"], "running");
+  // status.json carries the CPU seconds up to the checkpoint; the resumed run adds its own.
+  ASSERT_TRUE(killed["cpu_s"].is_number());
+  const double cpu_killed = killed["cpu_s"];
+  EXPECT_GT(cpu_killed, 0.0);
   // Without --resume the directory is refused (exit 2); with it the run completes.
   EXPECT_EQ(run_binary(with({"--out", b.string()})), 2);
   ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume"})), 0);
-  EXPECT_EQ(read_json_file(b / "status.json")["state"], "finished");
+  const json finished = read_json_file(b / "status.json"), alone = read_json_file(a / "status.json");
+  EXPECT_EQ(finished["state"], "finished");
+  ASSERT_TRUE(finished["cpu_s"].is_number());
+  EXPECT_GT(finished["cpu_s"].get<double>(), cpu_killed);
+  // One thread: the loop's CPU is at most its wall time (plus the clocks' resolution).
+  EXPECT_GT(alone["cpu_s"].get<double>(), 0.0);
+  EXPECT_LE(alone["cpu_s"].get<double>(), alone["wall_s"].get<double>() + 0.05);
   const auto ra = eval_rows(a), rb = eval_rows(b);
   ASSERT_GT(ra.size(), 10u);
   EXPECT_EQ(ra, rb);

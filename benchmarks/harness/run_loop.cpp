@@ -1,6 +1,8 @@
 #include "benchmarks/harness/run_loop.hpp"
 #include "benchmarks/harness/version.hpp"
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -29,12 +31,22 @@ std::uint64_t mix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// CPU seconds (user + system) this process has used so far.
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 // Everything the loop itself must remember across a kill: counters and schedule.
 struct LoopState {
   long env_steps = 0, episodes = 0, updates = 0;
   long next_train = 0, next_eval = 0, next_ckpt = 0, next_log = 0;
   long eval_rows = 0, train_rows = 0, camera_rows = 0, episode_rows = 0;
   double wall_s = 0.0;
+  // CPU seconds of the training loop up to the checkpoint, summed over resumes; NaN once a part of
+  // the run is unknown (resumed from a checkpoint made before this counter existed).
+  double cpu_s = 0.0;
   double last_eval = NAN;
   std::map<std::string, double> accum;  // train scalars since the last train.csv row
   long accum_count = 0;
@@ -45,7 +57,7 @@ struct LoopState {
   json to_json() const {
     return {{"env_steps", env_steps},     {"episodes", episodes},       {"updates", updates},         {"next_train", next_train},
             {"next_eval", next_eval},     {"next_ckpt", next_ckpt},     {"next_log", next_log},       {"eval_rows", eval_rows},
-            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"episode_rows", episode_rows}, {"wall_s", wall_s},           {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
+            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"episode_rows", episode_rows}, {"wall_s", wall_s},           {"cpu_s", std::isnan(cpu_s) ? json() : json(cpu_s)}, {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
             {"accum", accum},             {"accum_count", accum_count}, {"episode_return_sum", episode_return_sum},
             {"episode_view_error_sum", episode_view_error_sum},           {"episode_count", episode_count}};
   }
@@ -63,6 +75,7 @@ struct LoopState {
     s.camera_rows = j.at("camera_rows");
     s.episode_rows = j.value("episode_rows", 0L);  // absent in checkpoints made before eval_episodes.csv
     s.wall_s = j.at("wall_s");
+    s.cpu_s = j.contains("cpu_s") && j.at("cpu_s").is_number() ? j.at("cpu_s").get<double>() : NAN;  // absent before the counter
     s.last_eval = j.at("last_eval").is_null() ? NAN : j.at("last_eval").get<double>();
     s.accum = j.at("accum").get<std::map<std::string, double>>();
     s.accum_count = j.at("accum_count");
@@ -403,6 +416,11 @@ void run_training(const RunRequest& req) {
   const auto t_start = Clock::now();
   const double wall_before = st.wall_s;
   auto wall = [&] { return wall_before + std::chrono::duration<double>(Clock::now() - t_start).count(); };
+  // CPU like wall: this invocation's share since the loop started, on top of what the checkpoint
+  // carried (a killed invocation's CPU after its last checkpoint is lost, as its wall time is).
+  const double cpu_start = process_cpu_s(), cpu_before = st.cpu_s;
+  auto cpu = [&] { return cpu_before + (process_cpu_s() - cpu_start); };
+  auto cpu_json = [&] { const double c = cpu(); return std::isnan(c) ? json() : json(c); };
   Progress progress(config["method"].get<std::string>() + " " + config["env"].get<std::string>(), total, req.quiet);
   double rate_wall = wall();
   long rate_steps = st.env_steps, rate_updates = st.updates;
@@ -517,14 +535,19 @@ void run_training(const RunRequest& req) {
     if (st.env_steps >= st.next_eval || st.env_steps >= total) do_eval();
     if (st.env_steps >= st.next_ckpt || st.env_steps >= total) {
       st.wall_s = wall();
+      st.cpu_s = cpu();
       const auto t0 = Clock::now();
       write_checkpoint(dir, st, *learner);
       last_checkpoint = {{"env_steps", st.env_steps},
                          {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()},
                          {"bytes", directory_bytes(latest_checkpoint(dir))}};
       while (st.next_ckpt <= st.env_steps) st.next_ckpt += ckpt_every;
-      write_json_file(dir / "status.json",
-                      {{"state", "running"}, {"env_steps", st.env_steps}, {"total_env_steps", total}, {"last_checkpoint", last_checkpoint}});
+      write_json_file(dir / "status.json", {{"state", "running"},
+                                            {"env_steps", st.env_steps},
+                                            {"total_env_steps", total},
+                                            {"wall_s", st.wall_s},
+                                            {"cpu_s", std::isnan(st.cpu_s) ? json() : json(st.cpu_s)},
+                                            {"last_checkpoint", last_checkpoint}});
     }
   }
   progress.finish();
@@ -533,6 +556,7 @@ void run_training(const RunRequest& req) {
                                         {"env_steps", st.env_steps},
                                         {"total_env_steps", total},
                                         {"wall_s", wall()},
+                                        {"cpu_s", cpu_json()},
                                         {"last_checkpoint", last_checkpoint},
                                         {"final_return", std::isnan(st.last_eval) ? json() : json(st.last_eval)}});
 }
