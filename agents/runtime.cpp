@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <mutex>
 
 #include <BulletCollision/btBulletCollisionCommon.h>
 
@@ -28,6 +29,19 @@ bool release_free_memory() {
 }
 
 void seed_torch(std::uint64_t seed) { torch::manual_seed(seed); }
+
+ScopedTorchSeed::ScopedTorchSeed(std::uint64_t seed) {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  saved_ = std::make_shared<at::Tensor>(gen.get_state());
+  gen.set_current_seed(seed);
+}
+
+ScopedTorchSeed::~ScopedTorchSeed() {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(*std::static_pointer_cast<at::Tensor>(saved_));
+}
 
 nlohmann::json library_versions() {
   return {{"torch", TORCH_VERSION},

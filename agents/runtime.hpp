@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 namespace sb::agents {
@@ -31,6 +32,19 @@ class ScopedComputeThreads {
 bool release_free_memory();
 // Seeds LibTorch's global CPU generator.
 void seed_torch(std::uint64_t seed);
+// LibTorch's global CPU generator seeded for a scope and put back at its end, so that what runs
+// inside (an evaluation episode whose policy samples) draws the same numbers whatever ran
+// before it in the process, and the caller's stream (training's) goes on as if it had not run.
+class ScopedTorchSeed {
+ public:
+  explicit ScopedTorchSeed(std::uint64_t seed);
+  ~ScopedTorchSeed();
+  ScopedTorchSeed(const ScopedTorchSeed&) = delete;
+  ScopedTorchSeed& operator=(const ScopedTorchSeed&) = delete;
+
+ private:
+  std::shared_ptr<void> saved_;  // the generator's state (a tensor; LibTorch stays out of this header)
+};
 // {"torch": "1.13.0", "blas": ..., "mkldnn": true, ...} for config.json.
 nlohmann::json library_versions();
 

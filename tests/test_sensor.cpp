@@ -10,6 +10,7 @@
 #include <set>
 
 #include "agents/dataset.hpp"
+#include "agents/runtime.hpp"
 #include "agents/sensor/discriminator.hpp"
 #include "agents/sensor/objectives.hpp"
 #include "agents/sensor/sensor_agent.hpp"
@@ -598,6 +599,33 @@ TEST_F(MethodRunTest, OlderRunWithoutAKeyWhoseDefaultChangedLoadsAndResumesAsItR
   } catch (const bench::UsageError& e) {
     EXPECT_NE(std::string(e.what()).find("/agent/camera_head"), std::string::npos) << e.what();
   }
+}
+
+// An evaluation whose camera policy samples (agent.sensor_eval=sample) draws the same numbers
+// whatever ran before it in the process (the camera study's sampled rows regenerate), and the
+// caller's LibTorch stream goes on as if the evaluation had not run.
+TEST_F(MethodRunTest, SampledEvaluationIsReproducibleAndLeavesTheCallersStream) {
+  nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {"agent.sensor_eval=sample"});
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  auto learner = bench::make_learner(cfg, data);
+  const sim::EnvConfig env = bench::make_env_config(cfg, bench::find_method("sensor").needs);
+  agents::seed_torch(5);
+  const double untouched = torch::randn({1}).item<double>();
+  agents::seed_torch(5);
+  const bench::EvalResult first = bench::evaluate(*learner, env, 1, 3);
+  EXPECT_EQ(torch::randn({1}).item<double>(), untouched);
+  for (int i = 0; i < 7; ++i) torch::randn({100});  // other draws in between
+  const bench::EvalResult second = bench::evaluate(*learner, env, 1, 3);
+  EXPECT_EQ(first.returns, second.returns);
+  ASSERT_EQ(first.cameras.size(), 1u);
+  ASSERT_EQ(first.cameras[0].size(), second.cameras[0].size());
+  bool camera_moved = false;
+  for (std::size_t t = 0; t < first.cameras[0].size(); ++t) {
+    EXPECT_EQ(first.cameras[0][t], second.cameras[0][t]);
+    camera_moved = camera_moved || !(first.cameras[0][t] == first.cameras[0][0]);
+  }
+  EXPECT_TRUE(camera_moved);  // the sampled camera actions did move it: the check has something to compare
 }
 
 TEST_F(MethodRunTest, CheckpointRoundTripContinuesIdentically) {

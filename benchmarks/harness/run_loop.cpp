@@ -312,6 +312,10 @@ EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, 
   sim::Env env(env_config);
   EvalResult result;
   for (int k = 0; k < episodes; ++k) {
+    // A sampling evaluation policy (agent.sensor_eval=sample) draws from LibTorch's generator:
+    // seeded per episode, so that the same run, view and seed give the same numbers in any
+    // process, and put back after, so that training's stream does not depend on evaluations.
+    const agents::ScopedTorchSeed torch_rng(eval_episode_seed(seed ^ 0x5EED70C4ull, k));
     sim::Observation obs = env.reset(eval_episode_seed(seed, k));
     learner.begin_episode(obs, true);
     std::vector<sim::Viewpoint> cams{obs.camera};
