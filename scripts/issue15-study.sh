@@ -9,7 +9,8 @@
 #   combo2-camhead1-D4  (session 13) plus D's learning rate 5x (4e-4): the 100k study of
 #                    combo2-camhead1 converged from one training view to a point 0.7 m too
 #                    close, where D's span along d was 0.05; at 4e-4 the 30k screens' span doubled
-# Resumable: rerun the same command after a kill; finished runs are not retrained.
+# Resumable: rerun the same command after a kill; finished runs are not retrained. The pinned
+# COMMIT trains; the table is written last by the evaluation binary (EVAL_COMMIT, below).
 #   scripts/issue15-study.sh COMMIT [VARIANT [ENV STEPS [METHOD]]]
 #     VARIANT: combo2-upd200 (the default), combo2-camhead1 or combo2-camhead1-D4; ENV and STEPS (default cheetah
 #     50000) other than those train fresh runs under runs/camera-study-<STEPS/1000>k and write
@@ -58,3 +59,12 @@ while kill -0 $study 2>/dev/null; do
   sleep 20
 done
 wait $study
+# The table and figures once more from the finished runs, by an evaluation binary whose sampled
+# rows regenerate (EVAL_COMMIT, default 407f514: since then evaluation seeds its sampling per
+# episode; the training binary's sampled rows are one draw of its process's stream), with the
+# expert view among the test views (item 4: the return from the hard views against the expert's).
+eval_bin=/work/bin/sensorbench-${EVAL_COMMIT:-407f514}
+[[ -x $eval_bin ]] || { echo "issue15-study: no evaluation binary $eval_bin" >&2; exit 2; }
+nice -n "${NICE:-5}" "$eval_bin" camera-study --env "$env" --method "$method" --steps "$steps" --variant "$variant" \
+  --train-views d5a60e-20,d1a120e-30 --test-views hard,expert --sensor-eval mode,sample --episodes 3 \
+  --threads 1 --name "$name" --runs runs --out "$out" --eval-only --quiet
