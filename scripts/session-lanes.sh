@@ -10,7 +10,9 @@
 # In flight (session 14):
 #   issue 15 item 4: the 100k camera study of combo2-camhead1 (now the active-camera methods'
 #                    default), its walker half (cheetah finished in session 13), and V-MAIL-AS
-#                    with the same switches on cheetah ("reported beside it"; started in session 14)
+#                    with the same switches on cheetah ("reported beside it"; started in session 14);
+#                    the next candidate, combo2-camhead1-D4 (D's learning rate 5x), its 100k cheetah
+#                    study niced like the calibration lanes (started in session 14)
 #   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels), b (disentangail) and
 #                    c (walker dreamer 300k)
 # Finished and off the list: round 10's 30k screens (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1).
@@ -19,6 +21,7 @@ cd "$(dirname "$0")/.."
 jobs=(
   "study|scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
   "study-vmas|scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 vmail-as"
+  "study-d4|NICE=15 scripts/issue15-study.sh 5395550 combo2-camhead1-D4 cheetah 100000"
   "cal-a|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-a"
   "cal-b|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-b"
   "cal-c|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-c"
