@@ -7,20 +7,17 @@
 # would corrupt it (the camera study's matrix cells are locked; the lanes' runs are not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (session 14):
-#   issue 15 item 4: the 100k camera study of combo2-camhead1 (now the active-camera methods'
-#                    default), its walker half (cheetah finished in session 13), and V-MAIL-AS
-#                    with the same switches on cheetah ("reported beside it"; started in session 14);
-#                    the next candidate, combo2-camhead1-D4 (D's learning rate 5x), its 100k cheetah
-#                    study niced like the calibration lanes (started in session 14)
-#   issue 16 item 5: calibration lanes a (vmail, disentangail-pixels), b (disentangail) and
-#                    c (walker dreamer 300k)
-# Finished and off the list: round 10's 30k screens (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1).
+# In flight (after session 14):
+#   issue 15's next candidate: the 100k cheetah camera study of combo2-camhead1-D4 (D's
+#                    learning rate 5x; started in session 14)
+#   issue 16 item 5: calibration lanes a (disentangail-pixels), b (finished) and c (walker dreamer 300k)
+# Finished and off the list (rerunning them re-evaluates only): round 10's 30k screens
+# (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
+# walker and of V-MAIL-AS on cheetah (scripts/issue15-study.sh 5395550 combo2-camhead1 walker
+# 100000, ... cheetah 100000 vmail-as).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
-  "study|scripts/issue15-study.sh 5395550 combo2-camhead1 walker 100000"
-  "study-vmas|scripts/issue15-study.sh 5395550 combo2-camhead1 cheetah 100000 vmail-as"
   "study-d4|NICE=15 scripts/issue15-study.sh 5395550 combo2-camhead1-D4 cheetah 100000"
   "cal-a|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-a"
   "cal-b|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-b"
