@@ -43,9 +43,9 @@ if [[ $env != cheetah || $steps != 50000 ]]; then
   name=camera-study-$((steps / 1000))k out=results/camera/study-${variant%%|*}-$env-$((steps / 1000))k
 fi
 [[ $method == sensor ]] || out+=-$method
-nice -n "${NICE:-5}" "$bin" camera-study --env "$env" --method "$method" --steps "$steps" --variant "$variant" \
-  --train-views d5a60e-20,d1a120e-30 --test-views hard --sensor-eval mode,sample --episodes 3 \
-  --jobs 2 --threads 1 --name "$name" --runs runs --out "$out" &
+study_args=(camera-study --env "$env" --method "$method" --steps "$steps" --variant "$variant" --train-views d5a60e-20,d1a120e-30
+            --sensor-eval mode,sample --episodes 3 --threads 1 --name "$name" --runs runs --out "$out")
+nice -n "${NICE:-5}" "$bin" "${study_args[@]}" --test-views hard --jobs 2 &
 study=$!
 # Each training cell runs as a `matrix` child; their CPU seconds go to runs/$name.cpu/<date>-<pid>
 # every 20 s (scripts/cpu-watch.sh), so a session's kill still leaves what each invocation cost;
@@ -65,6 +65,4 @@ wait $study
 # expert view among the test views (item 4: the return from the hard views against the expert's).
 eval_bin=/work/bin/sensorbench-${EVAL_COMMIT:-407f514}
 [[ -x $eval_bin ]] || { echo "issue15-study: no evaluation binary $eval_bin" >&2; exit 2; }
-nice -n "${NICE:-5}" "$eval_bin" camera-study --env "$env" --method "$method" --steps "$steps" --variant "$variant" \
-  --train-views d5a60e-20,d1a120e-30 --test-views hard,expert --sensor-eval mode,sample --episodes 3 \
-  --threads 1 --name "$name" --runs runs --out "$out" --eval-only --quiet
+nice -n "${NICE:-5}" "$eval_bin" "${study_args[@]}" --test-views hard,expert --eval-only --quiet

@@ -3,6 +3,7 @@
 // (sensor, vmail, vmail-as, sensor-decoupled) as configurations of it.
 #include "agents/sensor/sensor_agent.hpp"
 
+#include <cmath>
 #include <cstring>
 
 #include "agents/dataset.hpp"
@@ -375,36 +376,32 @@ MethodInfo make_method(const std::string& name, const std::string& summary, bool
   m.summary = summary;
   m.needs = {.images = true, .active_camera = active};
   m.needs_expert_demos = true;
+  // The active-camera methods' defaults depart from the paper where issue 15's camera study
+  // measured it (results/camera/, README "Methods"): the paper's form sends the camera to a
+  // range corner from every hard view; with these the 100k cheetah study's camera converges to
+  // one point near the expert view from all four views (for one of the two training views).
+  // A zero-centred reward (D's logit), Dreamer's lambda-return with a slow target critic, a
+  // prefill whose camera sweeps a box instead of random-walking into the corners, and a head
+  // that makes the world model's GRU state carry the camera pose. One list: the defaults take
+  // these values, and paper_literal sets each key back to the method's paper form.
+  static const std::vector<std::pair<std::string, json>> camera_defaults = {
+      {"reward", "logit"}, {"bootstrap", true}, {"return_kind", "lambda"}, {"target_critic_every", 100}, {"prefill_sensor", "sweep"}, {"camera_head", 1.0}};
+  const json paper = SensorConfig{.active_sensing = active, .separate_actors = separate, .decoupled = decoupled, .ensemble = ens, .eps0 = eps0,
+                                  .reward = reward, .bootstrap = bootstrap};
   m.defaults = [=] {
-    SensorConfig c{.active_sensing = active, .separate_actors = separate, .decoupled = decoupled, .ensemble = ens, .eps0 = eps0,
-                   .reward = reward, .bootstrap = bootstrap};
-    // The active-camera methods' defaults depart from the paper where issue 15's camera study
-    // measured it (results/camera/, README "Methods"): the paper's form sends the camera to a
-    // range corner from every hard view; with these the 100k cheetah study's camera converges to
-    // one point near the expert view from all four views (for one of the two training views).
-    // A zero-centred reward (D's logit), Dreamer's lambda-return with a slow target critic, a
-    // prefill whose camera sweeps a box instead of random-walking into the corners, and a head
-    // that makes the world model's GRU state carry the camera pose.
-    if (active) {
-      c.reward = "logit";
-      c.bootstrap = true;
-      c.return_kind = "lambda";
-      c.target_critic_every = 100;
-      c.prefill_sensor = "sweep";
-      c.camera_head = 1.0;
-    }
+    json agent = paper;
+    if (active)
+      for (const auto& [key, value] : camera_defaults) agent[key] = value;
     // V-MAIL's schedule: train every 1000 env steps; the presets set the number of updates.
-    return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}}, {"agent", c}};
+    return json{{"run", {{"train_every", 1000}, {"updates_per_train", 100}}}, {"agent", agent}};
   };
-  if (active) {
-    const SensorConfig paper;  // the struct's own defaults are the paper's form of these keys
-    m.paper_literal = {"agent.reward=" + reward,
-                       std::string("agent.bootstrap=") + (bootstrap ? "true" : "false"),
-                       "agent.return_kind=" + paper.return_kind,
-                       "agent.target_critic_every=" + std::to_string(paper.target_critic_every),
-                       "agent.prefill_sensor=" + paper.prefill_sensor,
-                       "agent.camera_head=0"};
-  }
+  if (active)
+    for (const auto& [key, value] : camera_defaults) {
+      const json& was = paper.at(key);  // written as a --set line reads it back: 0.0 as 0, strings bare
+      const bool whole = was.is_number_float() && was.get<double>() == std::floor(was.get<double>());
+      m.paper_literal.push_back("agent." + key + "=" +
+                                (was.is_string() ? was.get<std::string>() : whole ? std::to_string(static_cast<long long>(was.get<double>())) : was.dump()));
+    }
   m.make = [](const LearnerContext& ctx) { return std::make_unique<sensor::SensorAgent>(ctx); };
   return m;
 }

@@ -38,6 +38,9 @@ double process_cpu_s() {
   return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
+// A number for status.json and the loop state, null where it is unknown (NaN).
+json number_or_null(double x) { return std::isnan(x) ? json() : json(x); }
+
 // Everything the loop itself must remember across a kill: counters and schedule.
 struct LoopState {
   long env_steps = 0, episodes = 0, updates = 0;
@@ -57,7 +60,7 @@ struct LoopState {
   json to_json() const {
     return {{"env_steps", env_steps},     {"episodes", episodes},       {"updates", updates},         {"next_train", next_train},
             {"next_eval", next_eval},     {"next_ckpt", next_ckpt},     {"next_log", next_log},       {"eval_rows", eval_rows},
-            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"episode_rows", episode_rows}, {"wall_s", wall_s},           {"cpu_s", std::isnan(cpu_s) ? json() : json(cpu_s)}, {"last_eval", std::isnan(last_eval) ? json() : json(last_eval)},
+            {"train_rows", train_rows},   {"camera_rows", camera_rows}, {"episode_rows", episode_rows}, {"wall_s", wall_s},           {"cpu_s", number_or_null(cpu_s)}, {"last_eval", number_or_null(last_eval)},
             {"accum", accum},             {"accum_count", accum_count}, {"episode_return_sum", episode_return_sum},
             {"episode_view_error_sum", episode_view_error_sum},           {"episode_count", episode_count}};
   }
@@ -424,7 +427,6 @@ void run_training(const RunRequest& req) {
   // carried (a killed invocation's CPU after its last checkpoint is lost, as its wall time is).
   const double cpu_start = process_cpu_s(), cpu_before = st.cpu_s;
   auto cpu = [&] { return cpu_before + (process_cpu_s() - cpu_start); };
-  auto cpu_json = [&] { const double c = cpu(); return std::isnan(c) ? json() : json(c); };
   Progress progress(config["method"].get<std::string>() + " " + config["env"].get<std::string>(), total, req.quiet);
   double rate_wall = wall();
   long rate_steps = st.env_steps, rate_updates = st.updates;
@@ -550,7 +552,7 @@ void run_training(const RunRequest& req) {
                                             {"env_steps", st.env_steps},
                                             {"total_env_steps", total},
                                             {"wall_s", st.wall_s},
-                                            {"cpu_s", std::isnan(st.cpu_s) ? json() : json(st.cpu_s)},
+                                            {"cpu_s", number_or_null(st.cpu_s)},
                                             {"last_checkpoint", last_checkpoint}});
     }
   }
@@ -560,9 +562,9 @@ void run_training(const RunRequest& req) {
                                         {"env_steps", st.env_steps},
                                         {"total_env_steps", total},
                                         {"wall_s", wall()},
-                                        {"cpu_s", cpu_json()},
+                                        {"cpu_s", number_or_null(cpu())},
                                         {"last_checkpoint", last_checkpoint},
-                                        {"final_return", std::isnan(st.last_eval) ? json() : json(st.last_eval)}});
+                                        {"final_return", number_or_null(st.last_eval)}});
 }
 
 }  // namespace sb::bench
