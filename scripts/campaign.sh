@@ -7,6 +7,12 @@
 #   c. walker: a. again;  d. walker: b. again
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
 #      `robustness` evaluations from the four hard views
+# and, once cheetah's Table 1 has its first seed (they cost about 5 core-hours, so they come
+# early rather than after the 300k cells of every seed):
+#   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
+#      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
+#      cells; results/tune/ gets tune.csv, tune.png and best.txt
+#   item 6: `mi --vary a` and `--vary e` on both envs (d was run in sessions 9-10), two at a time
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell, --lanes cells at once, niced so builds and tests keep the machine usable.
@@ -119,12 +125,42 @@ ship() {
   progress >/dev/null
 }
 
+# Items 3 and 6 (resumable too: tune reuses finished trials and resumes the one in flight, mi
+# reuses its finished DisentanGAIL runs).
+extras() {
+  local tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000
+              --preset "$preset" --runs runs --threads 1 --quiet)
+  if ((plan)); then
+    echo "(extras) $bin ${tune[*]}"
+    for v in a e; do echo "(extras) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
+    block cheetah sensor,vmail-as d1a120e-30 1
+    return
+  fi
+  echo "campaign: $(date -u +%FT%TZ) extras: mi a/e sweeps, then tune beside the robustness cells" >&2
+  for v in a e; do
+    for env in cheetah walker; do
+      nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --runs runs --out results/mi --threads 1 --quiet &
+    done
+    wait || echo "campaign: an mi sweep failed" >&2
+  done
+  local study=runs/tune/sensor-cheetah-d1a120e-30
+  mkdir -p runs/tune
+  { nice -n 5 "$bin" "${tune[@]}" >"$study.log" 2>&1 && mkdir -p results/tune &&
+      for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done &&
+      tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt ||
+      echo "campaign: tune failed (see $study.log)" >&2; } &
+  lanes=$((lanes > 1 ? lanes - 1 : 1)) block cheetah sensor,vmail-as d1a120e-30 1
+  wait
+}
+
 hard=d5a60e-20
 for env in cheetah walker; do
-  for seeds in 1 3; do block "$env" sensor,vmail consistency "$seeds"; done
+  for seeds in 1 3; do
+    block "$env" sensor,vmail consistency "$seeds"
+    [[ $env == cheetah && $seeds == 1 ]] && extras
+  done
   for seeds in 1 3; do block "$env" vmail-as,dadac-as,tpil,disentangail,bc "$hard" "$seeds"; done
 done
-block cheetah sensor,vmail-as d1a120e-30 1
 ((plan)) && exit 0
 for m in sensor vmail-as; do
   nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||

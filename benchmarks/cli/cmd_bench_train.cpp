@@ -66,6 +66,14 @@ void run_bench_train(const BenchTrainOptions& o) {
   // Stand-in data with the real shapes: random-policy episodes as the "expert".
   const fs::path tmp = fs::temp_directory_path() / ("sb-bench-train-" + std::to_string(::getpid()));
   fs::create_directories(tmp);
+  // Removed on every way out of this function, a thrown error included (a kill still leaves it).
+  struct RemoveOnExit {
+    fs::path dir;
+    ~RemoveOnExit() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } remove_tmp{tmp};
   agents::DataPaths data;
   if (method.needs_expert_demos || method.needs_prior_data) {
     DemoRequest r;
@@ -125,7 +133,6 @@ void run_bench_train(const BenchTrainOptions& o) {
       if (st.terminated || st.truncated) obs = env.reset(8 + k), learner->begin_episode(obs, false);
     }
   }
-  fs::remove_all(tmp);
   if (!o.losses_dir.empty()) write_losses(o.losses_dir, history);
   // Achieved GFLOP/s per phase from the learner's analytic counts, against a GEMM measured here
   // with the same threads and the world model's dtype.
