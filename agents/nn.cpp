@@ -37,13 +37,33 @@ torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const t
   return torch::baddbmm(bf16(bias), bf16(x), bf16(w));  // bf16 out: the caller's chain goes on in bf16
 }
 
+namespace {
+struct ContiguousGradElu : torch::autograd::Function<ContiguousGradElu> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x) {
+    ctx->save_for_backward({x});
+    return torch::elu(x);
+  }
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::variable_list grad) {
+    const torch::Tensor x = ctx->get_saved_variables()[0];
+    // torch::elu's own derivative (is_result = false, from the input), so values are bit-identical;
+    // with create_graph this is recorded and differentiated as LibTorch differentiates it.
+    return {at::elu_backward(grad[0].contiguous(), 1.0, 1, 1, /*is_result=*/false, x)};
+  }
+};
+}  // namespace
+
+torch::Tensor elu(const torch::Tensor& x) {
+  if (!x.requires_grad() || !torch::GradMode::is_enabled()) return torch::elu(x);
+  return ContiguousGradElu::apply(x);
+}
+
 torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x) {
   // In a bf16 scope the whole chain runs in bf16 (one cast in, one out), as autocast would.
   const bool chain = use_bf16(x);
   if (chain) x = x.to(torch::kBFloat16);
   for (const auto& m : net->children()) {
     if (const auto* l = m->as<torch::nn::Linear>()) x = linear(x, l->weight, l->bias);
-    else if (m->as<torch::nn::ELU>()) x = torch::elu(x);
+    else if (m->as<torch::nn::ELU>()) x = nn::elu(x);
     else if (m->as<torch::nn::ReLU>()) x = torch::relu(x);
     else if (m->as<torch::nn::Tanh>()) x = torch::tanh(x);
     else throw std::logic_error("mlp_forward: unexpected module " + m->name());

@@ -45,6 +45,13 @@ torch::Tensor baddbmm(const torch::Tensor& bias, const torch::Tensor& x, const t
 // Runs an mlp() Sequential (Linear and activation modules) with its Linear layers through linear().
 torch::Tensor mlp_forward(const torch::nn::Sequential& net, torch::Tensor x);
 
+// ELU with the same values and gradients (first and second order) as torch::elu, but its backward
+// makes the incoming gradient contiguous first. In the double backward of a gradient penalty the
+// gradients reaching ELU arrive transposed, and LibTorch's elu_backward on a strided operand runs
+// 8-30x slower than on a contiguous one (bench-train --profile-shapes: D's [3x3000x200]
+// elu_backward calls took 58 ms of a 460 ms small iteration).
+torch::Tensor elu(const torch::Tensor& x);
+
 // A rendered image as a uint8 tensor [H, W, 3] (a copy: the image may go away).
 torch::Tensor image_tensor(const sim::Image& image);
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <tuple>
 #include <vector>
 
@@ -118,6 +119,41 @@ TEST(Nn, Bf16MatmulScopeChangesOnlyLargeProducts) {
 }
 
 // The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.
+// nn::elu must be torch::elu: in values, gradients and the second-order gradients of a gradient
+// penalty, in fp32 and bf16, also where the activations are transposed views.
+TEST(Nn, EluMatchesTorchEluThroughSecondOrderGradients) {
+  for (const auto dtype : {torch::kFloat, torch::kBFloat16}) {
+    for (const bool transposed : {false, true}) {
+      torch::manual_seed(3);
+      const torch::Tensor w1 = torch::randn({3, 24, 16}), w2 = torch::randn({3, 16, 1}), input = torch::randn({3, 40, 24});
+      // Returns the penalty's gradient with respect to w1 and w2, using `act` as the activation.
+      const auto penalty_grads = [&](const std::function<torch::Tensor(const torch::Tensor&)>& act) {
+        const torch::Tensor a = w1.clone().requires_grad_(), b = w2.clone().requires_grad_();
+        const torch::Tensor x = (transposed ? input.transpose(0, 1).contiguous().transpose(0, 1) : input).requires_grad_();
+        torch::Tensor h = torch::bmm(x.to(dtype), a.to(dtype));
+        if (transposed) h = h.transpose(1, 2).contiguous().transpose(1, 2);
+        const torch::Tensor out = torch::bmm(act(h), b.to(dtype)).to(torch::kFloat);
+        const auto g = torch::autograd::grad({out.sum()}, {a, b, x}, {}, true, true);
+        const torch::Tensor penalty = g[0].pow(2).sum() + g[1].pow(2).sum() + g[2].pow(2).sum();
+        const auto gg = torch::autograd::grad({penalty}, {a, b});
+        return std::vector<torch::Tensor>{out, g[0], g[1], g[2], gg[0], gg[1]};
+      };
+      const auto ours = penalty_grads([](const torch::Tensor& t) { return agents::nn::elu(t); });
+      const auto theirs = penalty_grads([](const torch::Tensor& t) { return torch::elu(t); });
+      // Values and first-order gradients to the bit; the second-order ones to rounding (autograd sums
+      // their contributions in another order through the custom node: measured 3e-8 relative).
+      for (std::size_t i = 0; i < ours.size(); ++i) {
+        const std::string what = "tensor " + std::to_string(i) + (dtype == torch::kFloat ? " fp32" : " bf16") + (transposed ? " transposed" : "");
+        if (i < 4) EXPECT_TRUE(torch::equal(ours[i], theirs[i])) << what;
+        else EXPECT_TRUE(torch::allclose(ours[i], theirs[i], 1e-6, 1e-6 * theirs[i].abs().max().item<double>())) << what;
+      }
+    }
+  }
+  torch::NoGradGuard no_grad;  // outside autograd it is torch::elu itself
+  const torch::Tensor x = torch::randn({5, 7});
+  EXPECT_TRUE(torch::equal(agents::nn::elu(x), torch::elu(x)));
+}
+
 TEST(WorldModel, AnalyticFlopsByHand) {
   agents::wm::WorldModelConfig c;
   c.depth = 4;

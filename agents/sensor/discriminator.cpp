@@ -29,7 +29,7 @@ torch::Tensor EnsembleImpl::outputs(const torch::Tensor& x, const std::vector<lo
     std::vector<torch::Tensor> ws, bs;
     for (long k : heads) ws.push_back(weights[k][l]), bs.push_back(biases[k][l]);
     h = nn::baddbmm(torch::stack(bs), h, torch::stack(ws));  // in a bf16 scope: bf16 from the first layer on
-    if (l + 1 < n_layers) h = torch::elu(h);
+    if (l + 1 < n_layers) h = nn::elu(h);
   }
   return h.to(torch::kFloat);
 }

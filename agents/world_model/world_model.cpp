@@ -107,6 +107,17 @@ ConvDecoderImpl::ConvDecoderImpl(const WorldModelConfig& c, int feat_dims)
   deconvs = register_module("deconvs", seq);
 }
 
+namespace {
+// F::pixel_shuffle as a reshape, a permute and one copy: the same values, 1.1-2x faster forward and
+// backward on LibTorch 1.13's CPU kernels at the decoder's shapes (measured fp32 and bf16).
+// (Channels-last inputs keep LibTorch's kernel, which keeps their memory format.)
+torch::Tensor interleave_phases(const torch::Tensor& x, long s) {
+  if (x.suggest_memory_format() == torch::MemoryFormat::ChannelsLast) return F::pixel_shuffle(x, s);
+  const long n = x.size(0), c = x.size(1) / (s * s), h = x.size(2), w = x.size(3);
+  return x.reshape({n, c, s, s, h, w}).permute({0, 1, 4, 2, 5, 3}).reshape({n, c, h * s, w * s});
+}
+}  // namespace
+
 torch::Tensor conv_transpose2d_as_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias, int s) {
   // Phase (py, px) of the output, y[s q + p] = sum_j x[q - j] W[s j + p], is a plain correlation
   // with the taps W[s (m - 1 - t) + p] over an input padded by m - 1; all s^2 phases form one
@@ -120,7 +131,7 @@ torch::Tensor conv_transpose2d_as_conv(const torch::Tensor& x, const torch::Tens
   const long h = x.size(2), wd = x.size(3);
   auto options = F::Conv2dFuncOptions().padding(m - 1);
   if (bias.defined()) options.bias(bias.repeat_interleave(s * s));  // channel co * s^2 + phase gets bias[co]
-  return F::pixel_shuffle(F::conv2d(x, w, options), s).narrow(2, 0, (h - 1) * s + k).narrow(3, 0, (wd - 1) * s + k);
+  return interleave_phases(F::conv2d(x, w, options), s).narrow(2, 0, (h - 1) * s + k).narrow(3, 0, (wd - 1) * s + k);
 }
 
 torch::Tensor ConvDecoderImpl::forward(torch::Tensor feat) {
@@ -182,16 +193,16 @@ torch::Tensor dense(const torch::nn::Linear& l, const torch::Tensor& x) { return
 }  // namespace
 
 torch::Tensor RssmImpl::deter_step(const State& prev, const torch::Tensor& action) {
-  return gru_cell(cell, F::elu(dense(img_in, torch::cat({prev.stoch, action}, -1))), prev.deter);
+  return gru_cell(cell, nn::elu(dense(img_in, torch::cat({prev.stoch, action}, -1))), prev.deter);
 }
 
 State RssmImpl::posterior(const torch::Tensor& deter, const torch::Tensor& embed, bool sample) {
-  return gaussian_state(dense(obs_dist, F::elu(dense(obs_out, torch::cat({deter, embed}, -1)))), deter, sample);
+  return gaussian_state(dense(obs_dist, nn::elu(dense(obs_out, torch::cat({deter, embed}, -1)))), deter, sample);
 }
 
 State RssmImpl::img_step(const State& prev, const torch::Tensor& action, bool sample) {
   const torch::Tensor d = deter_step(prev, action);
-  return gaussian_state(dense(img_dist, F::elu(dense(img_out, d))), d, sample);
+  return gaussian_state(dense(img_dist, nn::elu(dense(img_out, d))), d, sample);
 }
 
 std::pair<State, State> RssmImpl::obs_step(const State& prev, const torch::Tensor& action, const torch::Tensor& embed, bool sample) {
@@ -215,11 +226,11 @@ std::pair<State, State> RssmImpl::observe_sequence(const torch::Tensor& embed, c
   std::vector<State> posts, priors;
   posts.reserve(T), priors.reserve(T);
   for (long t = 0; t < T; ++t) {
-    torch::Tensor x = F::elu(a_in.select(1, t) + nn::linear(state.stoch, w_stoch, {}));
+    torch::Tensor x = nn::elu(a_in.select(1, t) + nn::linear(state.stoch, w_stoch, {}));
     const torch::Tensor d = gru_cell(cell, x, state.deter);
-    x = F::elu(dense(img_out, d));
+    x = nn::elu(dense(img_out, d));
     priors.push_back(gaussian_state(dense(img_dist, x), d, true));
-    x = F::elu(e_in.select(1, t) + nn::linear(d, w_deter, {}));
+    x = nn::elu(e_in.select(1, t) + nn::linear(d, w_deter, {}));
     state = gaussian_state(dense(obs_dist, x), d, true);
     posts.push_back(state);
   }
