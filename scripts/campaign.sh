@@ -7,8 +7,8 @@
 #   c. walker: a. again;  d. walker: b. again
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
 #      `robustness` evaluations from the four hard views
-# and, once cheetah's Table 1 has its first seed (they cost about 5 core-hours, so they come
-# early rather than after the 300k cells of every seed):
+# Block e and the two items below run once cheetah's Table 1 has its first seed (about 10
+# core-hours together, so they come early rather than after the 300k cells of every seed):
 #   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
 #      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
 #      cells; results/tune/ gets tune.csv, tune.png and best.txt
@@ -150,6 +150,10 @@ extras() {
       tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt ||
       echo "campaign: tune failed (see $study.log)" >&2; } &
   lanes=$((lanes > 1 ? lanes - 1 : 1)) block cheetah sensor,vmail-as d1a120e-30 1
+  for m in sensor vmail-as; do  # block e's evaluations from the four hard views
+    nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
+      echo "campaign: robustness of $m failed" >&2
+  done
   wait
 }
 
@@ -157,14 +161,10 @@ hard=d5a60e-20
 for env in cheetah walker; do
   for seeds in 1 3; do
     block "$env" sensor,vmail consistency "$seeds"
-    [[ $env == cheetah && $seeds == 1 ]] && extras
+    if [[ $env == cheetah && $seeds == 1 ]]; then extras; fi
   done
   for seeds in 1 3; do block "$env" vmail-as,dadac-as,tpil,disentangail,bc "$hard" "$seeds"; done
 done
 ((plan)) && exit 0
-for m in sensor vmail-as; do
-  nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
-    echo "campaign: robustness of $m failed" >&2
-done
 nice -n 5 "$bin" report --name main --runs runs --out results/main
 echo "campaign: $(date -u +%FT%TZ) done" >&2
