@@ -40,7 +40,7 @@ progress() {
   {
     echo "# Campaign progress (written by \`scripts/campaign.sh --progress\`, $(date -u +%Y-%m-%dT%H:%MZ))"
     echo
-    echo "| cell | seeds done | env steps (per seed) | core-hours (one thread each) |"
+    echo "| cell | seeds done | env steps (per seed) | core-hours (CPU seconds of the training loop; wall clock where a run has none) |"
     echo "|---|---|---|---|"
     python3 - <<'EOF'
 import json, os, glob, collections
@@ -58,7 +58,8 @@ for base in ("runs/main", "results/runs/main"):
         # a live run directory wins over its shipped copy
         if seed in cur and base == "results/runs/main":
             continue
-        wall = s.get("wall_s")
+        # CPU seconds where the run records them (status.json cpu_s), else its wall clock
+        wall = s.get("cpu_s") or s.get("wall_s")
         if wall is None and os.path.exists(d + "/eval.csv"):
             rows = open(d + "/eval.csv").read().split("\n")[1:]
             rows = [r for r in rows if r]
