@@ -123,6 +123,7 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   EXPECT_EQ(md, slurp(runs / "report2" / "summary.md"));
   EXPECT_NE(md.find("| walker | trivial |"), std::string::npos) << md;
   EXPECT_NE(md.find("## Table 1 layout"), std::string::npos) << md;
+  EXPECT_NE(md.find("does not name its task"), std::string::npos) << md;  // the paper's numbers are not per env
   std::size_t table_rows = 0;
   for (std::size_t p = md.find("| trivial |"); p != std::string::npos; p = md.find("| trivial |", p + 1)) ++table_rows;
   EXPECT_EQ(table_rows, 4u);

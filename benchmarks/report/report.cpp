@@ -280,6 +280,7 @@ void write_summary_md(const fs::path& out) {
   }
   const auto cons = read_csv(out / "consistency.csv");
   s << "\n## Table 1 layout (consistency.csv): return from each initial view, ours beside the paper's\n\n"
+       "The paper's Table 1 does not name its task, so its numbers stand beside both envs (`results/paper/table1.csv`).\n\n"
        "| env | initial view | SENSOR (seeds) | V-MAIL (seeds) | paper SENSOR | paper V-MAIL |\n|---|---|---|---|---|---|\n";
   if (!cons.empty()) {
     const auto& h = cons[0];
