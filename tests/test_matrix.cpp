@@ -163,8 +163,9 @@ TEST(Matrix, FailedCellIsReportedAndDoesNotStopTheOthers) {
 }
 
 // published.csv: dreamer against the published curve (ours interpolated at its steps inside our
-// range, the published one at our last step), vmail against our own dreamer, disentangail
-// against drq without a target; other views and learners without a reference run are left out.
+// range, the published one at our last step), vmail against our own dreamer and against the
+// published dreamer curve, disentangail against drq without a target; other views and learners
+// without a reference run are left out; a published curve's points are listed once.
 TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
   const fs::path dir = fresh_dir("calibration");
   fs::create_directories(dir);
@@ -181,7 +182,7 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
                                        run("tpil", "d3a90e-45", {{0, 0}, {100000, 70}}),
                                        run("drq", "d3a90e-45", {{0, 0}, {100000, 100}}),
                                        run("disentangail", "d3a90e-45", {{0, 0}, {100000, 30}})};
-  ASSERT_EQ(write_calibration_report(runs, dir / "published.in", dir), 7);
+  ASSERT_EQ(write_calibration_report(runs, dir / "published.in", dir), 9);
   EXPECT_EQ(slurp(dir / "published.csv"),
             "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n"
             "cheetah,disentangail,100000,30.0000,100.0000,this suite: drq from the expert view,0.3000,,\n"
@@ -190,7 +191,9 @@ TEST(Report, CalibrationTableHoldsEachLearnerAgainstItsReference) {
             "cheetah,drq,100000,100.0000,200.0000,paper B,0.5000,0.7000,0\n"
             "cheetah,tpil,100000,70.0000,100.0000,this suite: drq from the expert view,0.7000,0.3000,1\n"
             "cheetah,vmail,50000,20.0000,40.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n"
-            "cheetah,vmail,100000,40.0000,80.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n");
+            "cheetah,vmail,100000,40.0000,80.0000,this suite: dreamer from the expert view,0.5000,0.7000,0\n"
+            "cheetah,vmail,5000,2.0000,10.0000,paper A,0.2000,0.7000,0\n"
+            "cheetah,vmail,100000,40.0000,95.5000,paper A,0.4188,0.7000,0\n");
   EXPECT_EQ(slurp(dir / "published-points.csv"),
             "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,5000,10,5,paper A\ncheetah,dreamer,105000,100,5,paper A\n"
             "cheetah,drq,100000,200,10,paper B\n");

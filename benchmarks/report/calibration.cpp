@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <string>
 #include <tuple>
 
@@ -20,16 +21,21 @@ using Curve = std::map<long, double>;  // env step -> mean return
 
 struct Reference {
   std::string of;      // "published" or the control method whose curve it is
+  std::string curve;   // with "published": whose published curve (e.g. dreamer for vmail)
   double target;       // NaN: a ratio without a target (the row's target and met stay empty)
 };
 
-// Which curve each trained method is held against, and how close it should come (a run whose
-// directory names it otherwise, e.g. DisentanGAIL's image learner, gets its method's row under
+// Which curves each trained method is held against, and how close it should come (a run whose
+// directory names it otherwise, e.g. DisentanGAIL's image learner, gets its method's rows under
 // the directory's name). DisentanGAIL gets a ratio against drq, the pixel SAC core, but no
-// target: issue 16 sets none for it.
-const std::map<std::string, Reference>& references() {
-  static const std::map<std::string, Reference> r = {{"dreamer", {"published", 0.7}}, {"drq", {"published", 0.7}}, {"vmail", {"dreamer", 0.7}},
-                                                     {"dadac", {"drq", 0.5}},         {"tpil", {"drq", 0.3}},     {"disentangail", {"drq", NAN}}};
+// target: issue 16 sets none for it. V-MAIL has two: our dreamer (issue 16) and Dreamer v1's
+// published curve (issue 18's goal: V-MAIL from the expert view >= 0.7x it).
+const std::multimap<std::string, Reference>& references() {
+  static const std::multimap<std::string, Reference> r = {
+      {"dreamer", {"published", "dreamer", 0.7}}, {"drq", {"published", "drq", 0.7}},
+      {"vmail", {"dreamer", "", 0.7}},            {"vmail", {"published", "dreamer", 0.7}},
+      {"dadac", {"drq", "", 0.5}},                {"tpil", {"drq", "", 0.3}},
+      {"disentangail", {"drq", "", NAN}}};
   return r;
 }
 
@@ -81,32 +87,36 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
   std::string table = "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n";
   std::string points = "env,method,env_step,published_mean,seeds,source\n";
   int n = 0;
+  std::set<std::pair<std::string, std::string>> points_written;  // a published curve's points once
   for (const char* env : {"walker", "cheetah"})
     for (auto mine = ours.begin(); mine != ours.end(); ++mine) {
       const std::string& method = mine->first.second;  // the run's name
-      const auto reference = references().find(trained.at(method));
-      if (mine->first.first != env || reference == references().end()) continue;
-      const Reference& ref = reference->second;
-      const bool is_published = ref.of == "published";
-      const auto& theirs_map = is_published ? published : ours;
-      const auto theirs = theirs_map.find({env, is_published ? reference->first : ref.of});
-      if (theirs == theirs_map.end()) continue;
-      const std::string source = is_published ? sources[{env, reference->first}] : "this suite: " + ref.of + " from the expert view";
-      // The reference's steps inside our curve, and our last step.
-      std::map<long, std::pair<double, double>> compared;
-      for (const auto& [step, value] : theirs->second)
-        if (!std::isnan(at(mine->second, step)) && step > 0) compared[step] = {at(mine->second, step), value};
-      const long last = mine->second.rbegin()->first;
-      if (!std::isnan(at(theirs->second, last))) compared[last] = {mine->second.at(last), at(theirs->second, last)};
-      for (const auto& [step, pair] : compared) {
-        const double ratio = pair.second != 0 ? pair.first / pair.second : NAN;
-        const bool has_target = !std::isnan(ref.target);
-        table += std::string(env) + "," + method + "," + std::to_string(step) + "," + f4(pair.first) + "," + f4(pair.second) + "," + source + "," + f4(ratio) +
-                 "," + (has_target ? f4(ref.target) : "") + "," + (has_target ? (ratio >= ref.target ? "1" : "0") : "") + "\n";
-        ++n;
+      if (mine->first.first != env) continue;
+      const auto [first, last_ref] = references().equal_range(trained.at(method));
+      for (auto reference = first; reference != last_ref; ++reference) {
+        const Reference& ref = reference->second;
+        const bool is_published = ref.of == "published";
+        const auto& theirs_map = is_published ? published : ours;
+        const std::pair<std::string, std::string> curve{env, is_published ? ref.curve : ref.of};
+        const auto theirs = theirs_map.find(curve);
+        if (theirs == theirs_map.end()) continue;
+        const std::string source = is_published ? sources[curve] : "this suite: " + ref.of + " from the expert view";
+        // The reference's steps inside our curve, and our last step.
+        std::map<long, std::pair<double, double>> compared;
+        for (const auto& [step, value] : theirs->second)
+          if (!std::isnan(at(mine->second, step)) && step > 0) compared[step] = {at(mine->second, step), value};
+        const long last = mine->second.rbegin()->first;
+        if (!std::isnan(at(theirs->second, last))) compared[last] = {mine->second.at(last), at(theirs->second, last)};
+        for (const auto& [step, pair] : compared) {
+          const double ratio = pair.second != 0 ? pair.first / pair.second : NAN;
+          const bool has_target = !std::isnan(ref.target);
+          table += std::string(env) + "," + method + "," + std::to_string(step) + "," + f4(pair.first) + "," + f4(pair.second) + "," + source + "," +
+                   f4(ratio) + "," + (has_target ? f4(ref.target) : "") + "," + (has_target ? (ratio >= ref.target ? "1" : "0") : "") + "\n";
+          ++n;
+        }
+        if (is_published && !compared.empty() && points_written.insert(curve).second)
+          for (const auto& r : published_rows[curve]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
       }
-      if (is_published && !compared.empty())
-        for (const auto& r : published_rows[{env, reference->first}]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
     }
   if (n == 0) return 0;
   write_file_atomic(out / "published.csv", table);
