@@ -126,30 +126,39 @@ ship() {
   progress >/dev/null
 }
 
+# Item 3: the tune study, then its table, figure and best point (the command's last lines) to
+# results/tune/, each through a temporary name.
+tune_and_ship() {
+  local study=runs/tune/sensor-cheetah-d1a120e-30 f
+  mkdir -p runs/tune results/tune
+  if ! nice -n 5 "$bin" tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 \
+       --preset "$preset" --runs runs --threads 1 --quiet >"$study.log" 2>&1; then
+    echo "campaign: tune failed (see $study.log)" >&2; return
+  fi
+  for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done
+  tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
+}
+
 # Items 3 and 6 (resumable too: tune reuses finished trials and resumes the one in flight, mi
 # reuses its finished DisentanGAIL runs).
 extras() {
-  local tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000
-              --preset "$preset" --runs runs --threads 1 --quiet)
   if ((plan)); then
-    echo "(extras) $bin ${tune[*]}"
+    echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
     for v in a e; do echo "(extras) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
     block cheetah sensor,vmail-as d1a120e-30 1
     return
   fi
   echo "campaign: $(date -u +%FT%TZ) extras: mi a/e sweeps, then tune beside the robustness cells" >&2
+  local v env pid pids
   for v in a e; do
+    pids=()
     for env in cheetah walker; do
       nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --runs runs --out results/mi --threads 1 --quiet &
+      pids+=($!)
     done
-    wait || echo "campaign: an mi sweep failed" >&2
+    for pid in "${pids[@]}"; do wait "$pid" || echo "campaign: an mi --vary $v sweep failed" >&2; done
   done
-  local study=runs/tune/sensor-cheetah-d1a120e-30
-  mkdir -p runs/tune
-  { nice -n 5 "$bin" "${tune[@]}" >"$study.log" 2>&1 && mkdir -p results/tune &&
-      for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done &&
-      tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt ||
-      echo "campaign: tune failed (see $study.log)" >&2; } &
+  tune_and_ship &
   lanes=$((lanes > 1 ? lanes - 1 : 1)) block cheetah sensor,vmail-as d1a120e-30 1
   for m in sensor vmail-as; do  # block e's evaluations from the four hard views
     nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||

@@ -1,26 +1,24 @@
 #!/usr/bin/env bash
 # The background work in flight, started with one command at the start of a session (a session's
 # processes die with it): every piece is resumable and skips what has finished, so it goes on from
-# the newest checkpoints. One thread per run, every run at nice 15 (the lanes' own nice -n 5
+# the newest checkpoints. One thread per run, every run at nice 15 (the scripts' own nice -n 5
 # under this file's nice -n 10). Logs in /tmp/lanes/. Never start it twice at once: two
 # processes on one run directory would corrupt it (matrix cells are locked; the lanes' runs are
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
 # In flight (after session 15):
-#   issue 16 item 5: calibration lanes a (disentangail-pixels, if not finished) and c (walker dreamer 300k)
-#   issue 18: the campaign (scripts/campaign.sh 46decdc --lanes 2; cells niced 15, beside the
-#                    calibration lanes until they finish; started in session 15)
-# Finished and off the list (rerunning them re-evaluates only): round 10's 30k screens
+#   issue 18: the campaign (scripts/campaign.sh 46decdc --lanes 2; cells niced 15; started in
+#                    session 15)
+# Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
+# b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
 # walker and of V-MAIL-AS on cheetah (scripts/issue15-study.sh 5395550 combo2-camhead1 walker
-# 100000, ... cheetah 100000 vmail-as); calibration lane b; the 100k cheetah study of
+# 100000, ... cheetah 100000 vmail-as); the 100k cheetah study of
 # combo2-camhead1-D4 (scripts/issue15-study.sh 5395550 combo2-camhead1-D4 cheetah 100000).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
-  "cal-a|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-a"
-  "cal-c|nice -n 10 scripts/issue16-runs.sh 40990f6 calibration-c"
   "campaign|nice -n 10 scripts/campaign.sh 46decdc --lanes 2"
 )
 mkdir -p /tmp/lanes

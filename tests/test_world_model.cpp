@@ -118,7 +118,6 @@ TEST(Nn, Bf16MatmulScopeChangesOnlyLargeProducts) {
   EXPECT_TRUE(torch::allclose(agents::nn::mlp_forward(net, row), net->forward(row), 1e-5, 1e-6));
 }
 
-// The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.
 // nn::elu must be torch::elu: in values, gradients and the second-order gradients of a gradient
 // penalty, in fp32 and bf16, also where the activations are transposed views.
 TEST(Nn, EluMatchesTorchEluThroughSecondOrderGradients) {
@@ -126,7 +125,8 @@ TEST(Nn, EluMatchesTorchEluThroughSecondOrderGradients) {
     for (const bool transposed : {false, true}) {
       torch::manual_seed(3);
       const torch::Tensor w1 = torch::randn({3, 24, 16}), w2 = torch::randn({3, 16, 1}), input = torch::randn({3, 40, 24});
-      // Returns the penalty's gradient with respect to w1 and w2, using `act` as the activation.
+      // With `act` as the activation: the output, its gradients (w1, w2, input) and the gradient
+      // of a penalty on those with respect to w1 and w2.
       const auto penalty_grads = [&](const std::function<torch::Tensor(const torch::Tensor&)>& act) {
         const torch::Tensor a = w1.clone().requires_grad_(), b = w2.clone().requires_grad_();
         const torch::Tensor x = (transposed ? input.transpose(0, 1).contiguous().transpose(0, 1) : input).requires_grad_();
@@ -154,6 +154,7 @@ TEST(Nn, EluMatchesTorchEluThroughSecondOrderGradients) {
   EXPECT_TRUE(torch::equal(agents::nn::elu(x), torch::elu(x)));
 }
 
+// The analytic FLOP counts bench-train divides by, checked by hand for a depth-4 model.
 TEST(WorldModel, AnalyticFlopsByHand) {
   agents::wm::WorldModelConfig c;
   c.depth = 4;

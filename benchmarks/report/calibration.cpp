@@ -20,8 +20,8 @@ namespace {
 using Curve = std::map<long, double>;  // env step -> mean return
 
 struct Reference {
-  std::string of;      // "published" or the control method whose curve it is
-  std::string curve;   // with "published": whose published curve (e.g. dreamer for vmail)
+  bool published;      // the published curve of `method`, or this suite's expert-view run of it
+  std::string method;  // whose curve
   double target;       // NaN: a ratio without a target (the row's target and met stay empty)
 };
 
@@ -32,10 +32,9 @@ struct Reference {
 // published curve (issue 18's goal: V-MAIL from the expert view >= 0.7x it).
 const std::multimap<std::string, Reference>& references() {
   static const std::multimap<std::string, Reference> r = {
-      {"dreamer", {"published", "dreamer", 0.7}}, {"drq", {"published", "drq", 0.7}},
-      {"vmail", {"dreamer", "", 0.7}},            {"vmail", {"published", "dreamer", 0.7}},
-      {"dadac", {"drq", "", 0.5}},                {"tpil", {"drq", "", 0.3}},
-      {"disentangail", {"drq", "", NAN}}};
+      {"dreamer", {true, "dreamer", 0.7}}, {"drq", {true, "drq", 0.7}},   {"vmail", {false, "dreamer", 0.7}},
+      {"vmail", {true, "dreamer", 0.7}},   {"dadac", {false, "drq", 0.5}}, {"tpil", {false, "drq", 0.3}},
+      {"disentangail", {false, "drq", NAN}}};
   return r;
 }
 
@@ -95,12 +94,11 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
       const auto [first, last_ref] = references().equal_range(trained.at(method));
       for (auto reference = first; reference != last_ref; ++reference) {
         const Reference& ref = reference->second;
-        const bool is_published = ref.of == "published";
-        const auto& theirs_map = is_published ? published : ours;
-        const std::pair<std::string, std::string> curve{env, is_published ? ref.curve : ref.of};
+        const auto& theirs_map = ref.published ? published : ours;
+        const std::pair<std::string, std::string> curve{env, ref.method};
         const auto theirs = theirs_map.find(curve);
         if (theirs == theirs_map.end()) continue;
-        const std::string source = is_published ? sources[curve] : "this suite: " + ref.of + " from the expert view";
+        const std::string source = ref.published ? sources[curve] : "this suite: " + ref.method + " from the expert view";
         // The reference's steps inside our curve, and our last step.
         std::map<long, std::pair<double, double>> compared;
         for (const auto& [step, value] : theirs->second)
@@ -114,7 +112,7 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
                    f4(ratio) + "," + (has_target ? f4(ref.target) : "") + "," + (has_target ? (ratio >= ref.target ? "1" : "0") : "") + "\n";
           ++n;
         }
-        if (is_published && !compared.empty() && points_written.insert(curve).second)
+        if (ref.published && !compared.empty() && points_written.insert(curve).second)
           for (const auto& r : published_rows[curve]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
       }
     }
