@@ -8,7 +8,7 @@ add_library(sb_bench STATIC
   harness/config.cpp harness/csv.cpp harness/datasets.cpp harness/file_lock.cpp harness/image_io.cpp harness/methods.cpp
   harness/progress.cpp harness/run_loop.cpp harness/trivial_learner.cpp harness/user_input.cpp harness/version.cpp
   scale/matrix.cpp scale/tune.cpp
-  report/calibration.cpp report/plot.cpp report/statistics.cpp report/report.cpp report/report_extra.cpp
+  report/calibration.cpp report/goal.cpp report/plot.cpp report/statistics.cpp report/report.cpp report/report_extra.cpp
   cli/cmd_bench_env.cpp cli/cmd_bench_train.cpp cli/cmd_demos.cpp cli/cmd_eval.cpp cli/cmd_plot.cpp cli/cmd_render.cpp cli/cmd_train.cpp
   cli/cmd_views.cpp cli/cmd_matrix.cpp cli/cmd_report.cpp cli/cmd_slurm.cpp cli/cmd_robustness.cpp cli/cmd_camera_study.cpp
   cli/cmd_ablation.cpp cli/cmd_tune.cpp cli/cmd_mi.cpp cli/cmd_view_probe.cpp)

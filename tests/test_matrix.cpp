@@ -12,6 +12,7 @@
 #include "benchmarks/harness/file_lock.hpp"
 #include "benchmarks/scale/matrix.hpp"
 #include "benchmarks/report/calibration.hpp"
+#include "benchmarks/report/goal.hpp"
 #include "benchmarks/report/report.hpp"
 #include "benchmarks/report/statistics.hpp"
 #include "tests/test_util.hpp"
@@ -219,6 +220,45 @@ TEST(Report, CalibrationRowOfARenamedRunFollowsItsTrainedMethod) {
   EXPECT_EQ(slurp(dir / "published.csv"),
             "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n"
             "cheetah,disentangail-pixels,100000,20.0000,100.0000,this suite: drq from the expert view,0.2000,,\n");
+  fs::remove_all(dir);
+}
+
+// goal.csv: each claim of issue 18's goal as a ratio with its bootstrap interval (with 2+ seeds
+// in every group), judged on the point value and on the whole interval; one seed gives no
+// interval, missing runs keep their row and are named; V-MAIL from the expert view is held
+// against the published dreamer curve interpolated at its steps.
+TEST(Report, GoalTableJudgesEachClaimWithItsInterval) {
+  const fs::path dir = fresh_dir("goal");
+  fs::create_directories(dir);
+  std::ofstream(dir / "published.in") << "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,0,0,5,paper A\ncheetah,dreamer,200000,300,5,paper A\n";
+  auto run = [](const std::string& method, const std::string& view, std::vector<double> episodes, double err_start = 0, double err_final = 0) {
+    RunRecord r{.env = "cheetah", .method = method, .view = view};
+    r.evals.push_back({100000, 0.0, 0.0, static_cast<int>(episodes.size()), err_start, err_final, 3, 90, -45});
+    r.final_episodes = episodes;
+    return r;
+  };
+  const std::vector<RunRecord> runs = {run("vmail", "d3a90e-45", {100, 100}),       run("vmail", "d3a90e-45", {200, 200}),
+                                       run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.01), run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.05),
+                                       run("sensor", "d4a80e-30", {60}, 0.3, 0.015),  run("vmail", "d4a80e-30", {30}),
+                                       run("vmail", "d4a80e-30", {30}),               run("bc", "d5a60e-20", {1})};
+  ASSERT_EQ(write_goal_report(runs, dir / "published.in", dir), 9);
+  EXPECT_EQ(slurp(dir / "goal.csv"),
+            "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note\n"
+            "cheetah,sensor_return_ratio,sensor d3a80e-30 (Easy),vmail d3a90e-45 (Expert),>=,0.8500,2,2,100000,1.0000,0.7500,1.5000,1,0,"
+            "95% stratified bootstrap over the seeds\n"
+            "cheetah,sensor_return_ratio,sensor d4a80e-30 (Medium),vmail d3a90e-45 (Expert),>=,0.8500,1,2,100000,0.4000,,,0,,no interval: 1 seed in a group\n"
+            "cheetah,sensor_return_ratio,sensor d5a60e-20 (Hard),vmail d3a90e-45 (Expert),>=,0.8500,0,2,,,,,,,missing: sensor d5a60e-20 (Hard)\n"
+            "cheetah,vmail_return_ratio,vmail d4a80e-30 (Medium),vmail d3a90e-45 (Expert),<=,0.3500,2,2,100000,0.2000,0.1500,0.3000,1,1,"
+            "95% stratified bootstrap over the seeds\n"
+            "cheetah,vmail_return_ratio,vmail d5a60e-20 (Hard),vmail d3a90e-45 (Expert),<=,0.3500,0,2,,,,,,,missing: vmail d5a60e-20 (Hard)\n"
+            "cheetah,sensor_camera_error_ratio,sensor d3a80e-30 (Easy),its start error,<,0.1000,2,2,100000,0.1200,0.0400,0.2000,0,0,"
+            "95% stratified bootstrap over the seeds\n"
+            "cheetah,sensor_camera_error_ratio,sensor d4a80e-30 (Medium),its start error,<,0.1000,1,1,100000,0.0500,,,1,,no interval: 1 seed\n"
+            "cheetah,sensor_camera_error_ratio,sensor d5a60e-20 (Hard),its start error,<,0.1000,0,0,,,,,,,missing: sensor d5a60e-20 (Hard)\n"
+            "cheetah,vmail_vs_dreamer_v1,vmail d3a90e-45 (Expert),Dreamer v1: paper A,>=,0.7000,2,0,100000,1.0000,0.6667,1.3333,1,0,"
+            "95% stratified bootstrap over the seeds; published mean 150.0000 interpolated at 100000\n");
+  EXPECT_EQ(write_goal_report({runs.back()}, dir / "published.in", dir / "none"), 0);  // no sensor or vmail run: no file
+  EXPECT_FALSE(fs::exists(dir / "none"));
   fs::remove_all(dir);
 }
 

@@ -38,8 +38,9 @@ const std::multimap<std::string, Reference>& references() {
   return r;
 }
 
-// Linear interpolation inside the curve's steps; NaN outside.
-double at(const Curve& c, long step) {
+}  // namespace
+
+double interpolate_curve(const Curve& c, long step) {
   if (c.empty() || step < c.begin()->first || step > c.rbegin()->first) return NAN;
   const auto hi = c.lower_bound(step);
   if (hi->first == step) return hi->second;
@@ -48,7 +49,20 @@ double at(const Curve& c, long step) {
   return lo->second + w * (hi->second - lo->second);
 }
 
-}  // namespace
+std::map<std::pair<std::string, std::string>, PublishedCurve> read_published_curves(const fs::path& file) {
+  if (!fs::exists(file)) throw UsageError("no published curves at '" + file.string() + "'");
+  std::map<std::pair<std::string, std::string>, PublishedCurve> out;
+  const auto rows = read_csv(file);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const auto& r = rows[i];
+    if (r.size() != 6) throw UsageError("'" + file.string() + "' line " + std::to_string(i + 1) + ": expected 6 columns");
+    PublishedCurve& c = out[{r[0], r[1]}];
+    c.points[std::stol(r[2])] = std::stod(r[3]);
+    c.source = r[5];
+    c.rows.push_back(r);
+  }
+  return out;
+}
 
 int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path& published_curves, const fs::path& out) {
   // Ours: the expert-view runs, mean over seeds at each evaluation step they all share.
@@ -69,19 +83,9 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
     for (const auto& [step, s] : by_step)
       if (s.second == seeds[key]) ours[key][step] = s.first / s.second;
 
-  // Published: env, method, env_step, published_mean, seeds, source.
   std::map<std::pair<std::string, std::string>, Curve> published;
-  std::map<std::pair<std::string, std::string>, std::string> sources;
-  std::map<std::pair<std::string, std::string>, std::vector<std::vector<std::string>>> published_rows;
-  if (!fs::exists(published_curves)) throw UsageError("no published curves at '" + published_curves.string() + "'");
-  const auto rows = read_csv(published_curves);
-  for (std::size_t i = 1; i < rows.size(); ++i) {
-    const auto& r = rows[i];
-    if (r.size() != 6) throw UsageError("'" + published_curves.string() + "' line " + std::to_string(i + 1) + ": expected 6 columns");
-    published[{r[0], r[1]}][std::stol(r[2])] = std::stod(r[3]);
-    sources[{r[0], r[1]}] = r[5];
-    published_rows[{r[0], r[1]}].push_back(r);
-  }
+  const auto curves = read_published_curves(published_curves);
+  for (const auto& [key, c] : curves) published[key] = c.points;
 
   std::string table = "env,method,env_step,ours_mean,published_mean,published_source,ratio,target_ratio,met\n";
   std::string points = "env,method,env_step,published_mean,seeds,source\n";
@@ -98,13 +102,13 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
         const std::pair<std::string, std::string> curve{env, ref.method};
         const auto theirs = theirs_map.find(curve);
         if (theirs == theirs_map.end()) continue;
-        const std::string source = ref.published ? sources[curve] : "this suite: " + ref.method + " from the expert view";
+        const std::string source = ref.published ? curves.at(curve).source : "this suite: " + ref.method + " from the expert view";
         // The reference's steps inside our curve, and our last step.
         std::map<long, std::pair<double, double>> compared;
         for (const auto& [step, value] : theirs->second)
-          if (!std::isnan(at(mine->second, step)) && step > 0) compared[step] = {at(mine->second, step), value};
+          if (!std::isnan(interpolate_curve(mine->second, step)) && step > 0) compared[step] = {interpolate_curve(mine->second, step), value};
         const long last = mine->second.rbegin()->first;
-        if (!std::isnan(at(theirs->second, last))) compared[last] = {mine->second.at(last), at(theirs->second, last)};
+        if (!std::isnan(interpolate_curve(theirs->second, last))) compared[last] = {mine->second.at(last), interpolate_curve(theirs->second, last)};
         for (const auto& [step, pair] : compared) {
           const double ratio = pair.second != 0 ? pair.first / pair.second : NAN;
           const bool has_target = !std::isnan(ref.target);
@@ -113,7 +117,7 @@ int write_calibration_report(const std::vector<RunRecord>& runs, const fs::path&
           ++n;
         }
         if (ref.published && !compared.empty() && points_written.insert(curve).second)
-          for (const auto& r : published_rows[curve]) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
+          for (const auto& r : curves.at(curve).rows) points += r[0] + "," + r[1] + "," + r[2] + "," + r[3] + "," + r[4] + "," + r[5] + "\n";
       }
     }
   if (n == 0) return 0;

@@ -15,11 +15,27 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "benchmarks/report/report.hpp"
 
 namespace sb::bench {
+
+// One curve of published_curves.csv (env, method, env_step, published_mean, seeds, source): env
+// step -> mean return, its source, and its rows as read.
+struct PublishedCurve {
+  std::map<long, double> points;
+  std::string source;
+  std::vector<std::vector<std::string>> rows;
+};
+// Keyed by (env, method); a usage error for a missing file or a malformed line.
+std::map<std::pair<std::string, std::string>, PublishedCurve> read_published_curves(const std::filesystem::path& file);
+
+// Linear interpolation inside the curve's steps; NaN outside.
+double interpolate_curve(const std::map<long, double>& curve, long step);
 
 // Writes both files into `out` when at least one row exists; returns the number of rows.
 int write_calibration_report(const std::vector<RunRecord>& runs, const std::filesystem::path& published_curves, const std::filesystem::path& out);

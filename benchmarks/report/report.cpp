@@ -17,6 +17,7 @@
 #include "benchmarks/scale/matrix.hpp"
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/report/calibration.hpp"
+#include "benchmarks/report/goal.hpp"
 #include "benchmarks/report/plot.hpp"
 #include "benchmarks/report/statistics.hpp"
 #include "benchmarks/report/report_extra.hpp"
@@ -255,7 +256,7 @@ std::string md_number(const std::string& cell, int decimals) {
   return buf;
 }
 
-void write_summary_md(const fs::path& out) {
+void write_summary_md(const fs::path& out, bool with_goal) {
   std::ostringstream s;
   const auto final_rows = read_csv(out / "final.csv");
   auto col = [](const std::vector<std::string>& header, const std::string& name) {
@@ -292,6 +293,21 @@ void write_summary_md(const fs::path& out) {
       s << "| " << r.at(col(h, "env")) << " | " << r.at(col(h, "initial_view")) << " | " << pm(r, "sensor_mean", "sensor_std") << " ("
         << r.at(col(h, "sensor_seeds")) << ") | " << pm(r, "vmail_mean", "vmail_std") << " (" << r.at(col(h, "vmail_seeds")) << ") | "
         << pm(r, "paper_sensor_mean", "paper_sensor_std") << " | " << pm(r, "paper_vmail_mean", "paper_vmail_std") << " |\n";
+    }
+  }
+  if (with_goal) {
+    const auto goal = read_csv(out / "goal.csv");
+    s << "\n## The goal (goal.csv, issue 18): each ratio, its 95% interval over seeds, and whether it holds\n\n"
+         "| env | claim | subject | reference | target | seeds | env steps | value [95% CI] | met |\n|---|---|---|---|---|---|---|---|---|\n";
+    const auto& h = goal.at(0);
+    for (std::size_t i = 1; i < goal.size(); ++i) {
+      const auto& r = goal[i];
+      auto c = [&](const std::string& name) { return r.at(col(h, name)); };
+      const std::string ci = c("ci_low").empty() ? "" : " [" + md_number(c("ci_low"), 2) + ", " + md_number(c("ci_high"), 2) + "]";
+      const std::string met = c("met").empty() ? "- (" + c("note") + ")" : std::string(c("met") == "1" ? "yes" : "no") + (c("ci_clears") == "1" ? ", whole interval" : "");
+      s << "| " << c("env") << " | " << c("claim") << " | " << c("subject") << " | " << c("reference") << " | " << c("comparison") << " "
+        << md_number(c("target"), 2) << " | " << c("seeds") << " | " << (c("env_steps").empty() ? "-" : c("env_steps")) << " | "
+        << md_number(c("value"), 3) << ci << " | " << met << " |\n";
     }
   }
   write_file_atomic(out / "summary.md", s.str());
@@ -521,8 +537,10 @@ int write_report(const ReportRequest& req) {
   write_final_csv(runs, out);
   write_curves_csv(runs, out);
   write_consistency_csv(runs, out);
-  write_summary_md(out);
-  const int calibration_rows = write_calibration_report(runs, source_dir() / "benchmarks" / "report" / "published_curves.csv", out);
+  const fs::path published_curves = source_dir() / "benchmarks" / "report" / "published_curves.csv";
+  const int goal_rows = write_goal_report(runs, published_curves, out);
+  write_summary_md(out, goal_rows > 0);
+  const int calibration_rows = write_calibration_report(runs, published_curves, out);
   const int ablation_runs = write_ablation_report(root, out);
   const int robustness_episodes = write_robustness_report(root, out);
   if (req.figures) {

@@ -28,13 +28,33 @@ double percentile(const std::vector<double>& sorted, double q) {
 
 }  // namespace
 
+Interval stratified_bootstrap(const std::vector<std::vector<std::vector<double>>>& groups, const GroupStatistic& stat, int resamples) {
+  sim::Rng rng(0x1A7E4B0071ull);  // fixed: the same interval on every regeneration
+  std::vector<double> stats;
+  stats.reserve(resamples);
+  std::vector<std::vector<double>> sample(groups.size());
+  for (int b = 0; b < resamples; ++b) {
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      const auto& seeds = groups[g];
+      sample[g].clear();
+      for (std::size_t i = 0; i < seeds.size(); ++i) {
+        const auto& s = seeds[static_cast<std::size_t>(rng.uniform() * static_cast<double>(seeds.size()))];
+        sample[g].insert(sample[g].end(), s.begin(), s.end());
+      }
+    }
+    stats.push_back(stat(sample));
+  }
+  std::sort(stats.begin(), stats.end());
+  return {percentile(stats, 2.5), percentile(stats, 97.5)};
+}
+
 IqmInterval iqm_interval(const std::vector<std::vector<double>>& per_seed, int resamples) {
-  std::vector<const std::vector<double>*> seeds;
+  std::vector<std::vector<double>> seeds;
   for (const auto& s : per_seed)
-    if (!s.empty()) seeds.push_back(&s);
+    if (!s.empty()) seeds.push_back(s);
   IqmInterval out;
   std::vector<double> all;
-  for (const auto* s : seeds) all.insert(all.end(), s->begin(), s->end());
+  for (const auto& s : seeds) all.insert(all.end(), s.begin(), s.end());
   out.iqm = interquartile_mean(all);
   if (seeds.empty()) {
     out.note = "no per-episode returns (eval_episodes.csv)";
@@ -44,20 +64,8 @@ IqmInterval iqm_interval(const std::vector<std::vector<double>>& per_seed, int r
     out.note = "none: 1 seed";
     return out;
   }
-  sim::Rng rng(0x1A7E4B0071ull);  // fixed: the same interval on every regeneration
-  std::vector<double> stats;
-  stats.reserve(resamples);
-  for (int b = 0; b < resamples; ++b) {
-    std::vector<double> sample;
-    for (std::size_t i = 0; i < seeds.size(); ++i) {
-      const auto* s = seeds[static_cast<std::size_t>(rng.uniform() * static_cast<double>(seeds.size()))];
-      sample.insert(sample.end(), s->begin(), s->end());
-    }
-    stats.push_back(interquartile_mean(sample));
-  }
-  std::sort(stats.begin(), stats.end());
-  out.low = percentile(stats, 2.5);
-  out.high = percentile(stats, 97.5);
+  const Interval ci = stratified_bootstrap({seeds}, [](const auto& pooled) { return interquartile_mean(pooled[0]); }, resamples);
+  out.low = ci.low, out.high = ci.high;
   out.has_interval = true;
   out.note = "95% stratified bootstrap over " + std::to_string(seeds.size()) + " seeds";  // no comma: a CSV field
   return out;

@@ -5,6 +5,7 @@
 // report regenerates byte-identically. With one seed there is no interval to have.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,5 +23,16 @@ struct IqmInterval {
 
 // `per_seed`: each seed's final-eval episode returns. Seeds without episodes are left out.
 IqmInterval iqm_interval(const std::vector<std::vector<double>>& per_seed, int resamples = 2000);
+
+// The 95% percentile interval of `stat` under a stratified bootstrap: `groups[g][k]` holds seed
+// k's values in group g (e.g. one task's runs); each resample draws every group's seeds with
+// replacement, apart from the other groups, and hands `stat` each group's drawn values
+// concatenated. The generator's seed is fixed, so the interval is the same on every call.
+// Every group needs 1+ seeds.
+struct Interval {
+  double low = 0, high = 0;
+};
+using GroupStatistic = std::function<double(const std::vector<std::vector<double>>& pooled_groups)>;
+Interval stratified_bootstrap(const std::vector<std::vector<std::vector<double>>>& groups, const GroupStatistic& stat, int resamples = 2000);
 
 }  // namespace sb::bench
