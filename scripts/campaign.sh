@@ -23,9 +23,14 @@
 #
 #   scripts/campaign.sh COMMIT [--lanes N] [--steps N] [--preset P] [--plan]
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
+#   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
-# After each block the finished cells' small files go to results/runs/main (scripts/ship-runs.sh)
-# and their config.json and policy.pt to results/main/policies/<env>/<method>/<view>/seed<k>/.
+# After each block the finished cells' small files go to results/runs/main (scripts/ship-runs.sh),
+# their config.json and policy.pt to results/main/policies/<env>/<method>/<view>/seed<k>/, and
+# `report --name main --runs runs --out results/main` rewrites results/main from the finished
+# cells. The report trains nothing, so it runs with this tree's build (build/sensorbench, for
+# the newest report code) where there is one, else the pinned binary; it prints which.
+# Walker's order puts both blocks' seed 0 first (issue 18's "done when" needs walker at one seed).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -76,7 +81,29 @@ EOF
   cat "$out"
 }
 
+# Finished cells: small files to results/runs/main, config and policy to results/main/policies.
+ship() {
+  local s d
+  for s in runs/main/*/*/*/seed*/status.json; do
+    [[ -f $s ]] && grep -q '"finished"' "$s" || continue
+    d=$(dirname "$s")
+    scripts/ship-runs.sh "$d" >/dev/null
+    [[ -f $d/policy.pt ]] && scripts/ship-policy.sh "$d" "results/main/policies/${d#runs/main/}" >/dev/null
+  done
+  progress >/dev/null
+}
+
+# The report of every finished cell so far (fallback: the binary given, i.e. the campaign's pin).
+report_main() {
+  local with=${1:-}
+  [[ -x $root/build/sensorbench ]] && with=$root/build/sensorbench
+  [[ -n $with ]] || { echo "campaign: no build/sensorbench to report with" >&2; return 1; }
+  echo "campaign: $(date -u +%FT%TZ) report --name main with $with ($(git -C "$root" rev-parse --short HEAD) checked out)" >&2
+  nice -n 5 "$with" report --name main --runs runs --out results/main || echo "campaign: the report failed" >&2
+}
+
 [[ ${1:-} == --progress ]] && { progress; exit 0; }
+[[ ${1:-} == --report ]] && { ship; report_main; exit 0; }
 commit=${1:-}; [[ -n $commit && $commit != -* ]] || usage
 shift
 lanes=2 steps=300000 preset=small plan=0
@@ -112,18 +139,7 @@ block() {
   echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
   nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2
   ship
-}
-
-# Finished cells: small files to results/runs/main, config and policy to results/main/policies.
-ship() {
-  local s d
-  for s in runs/main/*/*/*/seed*/status.json; do
-    [[ -f $s ]] && grep -q '"finished"' "$s" || continue
-    d=$(dirname "$s")
-    scripts/ship-runs.sh "$d" >/dev/null
-    [[ -f $d/policy.pt ]] && scripts/ship-policy.sh "$d" "results/main/policies/${d#runs/main/}" >/dev/null
-  done
-  progress >/dev/null
+  report_main "$bin"
 }
 
 # Item 3: the tune study, then its table, figure and best point (the command's last lines) to
@@ -167,14 +183,15 @@ extras() {
   wait
 }
 
-hard=d5a60e-20
-for env in cheetah walker; do
-  for seeds in 1 3; do
-    block "$env" sensor,vmail consistency "$seeds"
-    if [[ $env == cheetah && $seeds == 1 ]]; then extras; fi
-  done
-  for seeds in 1 3; do block "$env" vmail-as,dadac-as,tpil,disentangail,bc "$hard" "$seeds"; done
+hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
+for seeds in 1 3; do
+  block cheetah sensor,vmail consistency "$seeds"
+  if [[ $seeds == 1 ]]; then extras; fi
+done
+for seeds in 1 3; do block cheetah "$figure" "$hard" "$seeds"; done
+for seeds in 1 3; do
+  block walker sensor,vmail consistency "$seeds"
+  block walker "$figure" "$hard" "$seeds"
 done
 ((plan)) && exit 0
-nice -n 5 "$bin" report --name main --runs runs --out results/main
 echo "campaign: $(date -u +%FT%TZ) done" >&2
