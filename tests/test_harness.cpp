@@ -529,7 +529,8 @@ TEST(ViewProbe, ScoresTheSameStatesFromEachViewAndRefusesBadInput) {
   EXPECT_EQ(rows[0], (std::vector<std::string>{"env", "method", "checkpoint_env_steps", "policy", "vary", "value", "view", "view_error", "episodes",
                                                "pairs", "d_mean", "d_std", "logit_mean", "imagine_steps", "real_d_at_end",
                                                "imagined_d_from_expert", "expert_real_d_at_end", "imagined_d_to_expert", "away_fraction",
-                                               "home_fraction"}));
+                                               "home_fraction", "imagined_d_still_from_expert", "imagined_d_still_at_view",
+                                               "away_fraction_net", "home_fraction_net"}));
   EXPECT_EQ(rows[1][6], "d3a60e-45");
   EXPECT_EQ(rows[2][6], "d3a90e-45");
   EXPECT_EQ(rows[2][7], "0.0000");
@@ -545,12 +546,25 @@ TEST(ViewProbe, ScoresTheSameStatesFromEachViewAndRefusesBadInput) {
   // The fractions follow from the row's own scores (away: from the expert view's mean D, which the
   // expert-view row's d_mean is) and are empty at the expert view.
   const auto num = [&](int r, int c) { return std::stod(rows[r][c]); };
-  if (!rows[1][19].empty())
+  if (!rows[1][19].empty()) {
     EXPECT_NEAR(num(1, 19), (num(1, 17) - num(1, 10)) / (num(1, 16) - num(1, 10)), 2e-3 / std::abs(num(1, 16) - num(1, 10)));
-  if (!rows[1][18].empty())
+  }
+  if (!rows[1][18].empty()) {
     EXPECT_NEAR(num(1, 18), (num(1, 15) - num(2, 10)) / (num(1, 14) - num(2, 10)), 2e-3 / std::abs(num(1, 14) - num(2, 10)));
+  }
   EXPECT_EQ(rows[2][18], "");
   EXPECT_EQ(rows[2][19], "");
+  // The still-camera control: a D score, and the net fractions subtract it from the move's end.
+  for (int c : {20, 21}) EXPECT_GT(num(1, c), 0.0) << c;
+  EXPECT_EQ(rows[2][20], "");  // no steps at the expert view: nothing imagined
+  if (!rows[1][22].empty()) {
+    EXPECT_NEAR(num(1, 22), (num(1, 15) - num(1, 20)) / (num(1, 14) - num(2, 10)), 2e-3 / std::abs(num(1, 14) - num(2, 10)));
+  }
+  if (!rows[1][23].empty()) {
+    EXPECT_NEAR(num(1, 23), (num(1, 17) - num(1, 21)) / (num(1, 16) - num(1, 10)), 2e-3 / std::abs(num(1, 16) - num(1, 10)));
+  }
+  EXPECT_EQ(rows[2][22], "");
+  EXPECT_EQ(rows[2][23], "");
   EXPECT_TRUE(fs::exists(dir / "probe" / "view-probe-a-expert.png"));
   const fs::path dreamer = dir / "dreamer";
   ASSERT_EQ(sb::test::run_binary({"train", "--method", "dreamer", "--env", "cheetah", "--preset", "smoke", "--steps", "200", "--quiet", "--out", dreamer.string()}), 0);

@@ -7,7 +7,10 @@
 // imagination (issue 15). Beside it, the same question in the run's imagination, where the
 // sensor policy learns: from posterior states at the expert view, the model imagines the camera
 // moving to each view (at full speed, the episode's motor actions), and from each view back to
-// the expert's; D scores where imagination ends, against D on the real states there.
+// the expert's; D scores where imagination ends, against D on the real states there. A control
+// imagines the same number of steps with the camera held still, from both starts: D drifts in
+// imagination whatever the camera does (its negatives are imagined states), and the *_net
+// fractions count only what the move adds to that drift.
 // Writes OUT/view-probe-<vary>-<policy>.csv and .png (default OUT: RUN/view-probe).
 #include <algorithm>
 #include <array>
@@ -123,7 +126,8 @@ void run_view_probe(const ViewProbeOptions& o) {
   const double expert_mean = moments(all_expert_scores).mean;
 
   std::string csv = "env,method,checkpoint_env_steps,policy,vary,value,view,view_error,episodes,pairs,d_mean,d_std,logit_mean,"
-                    "imagine_steps,real_d_at_end,imagined_d_from_expert,expert_real_d_at_end,imagined_d_to_expert,away_fraction,home_fraction\n";
+                    "imagine_steps,real_d_at_end,imagined_d_from_expert,expert_real_d_at_end,imagined_d_to_expert,away_fraction,home_fraction,"
+                    "imagined_d_still_from_expert,imagined_d_still_at_view,away_fraction_net,home_fraction_net\n";
   Series series, away, home;
   series.label = "D on real " + o.policy + " states from each view (mean +- std over step pairs)";
   away.label = "D after imagining the camera move from the expert view to it";
@@ -140,7 +144,8 @@ void run_view_probe(const ViewProbeOptions& o) {
     const std::vector<agents::Episode>& at_view = at_home ? at_expert : recorded;
     const auto to_view = camera_moves(sim::kExpertView, view, scale), to_expert = camera_moves(view, sim::kExpertView, scale);
     const long steps = static_cast<long>(to_view.size());
-    std::vector<double> scores, from_expert, back_home;
+    const std::vector<std::array<double, 3>> still(static_cast<std::size_t>(steps), std::array<double, 3>{0.0, 0.0, 0.0});
+    std::vector<double> scores, from_expert, back_home, still_expert, still_view;
     double real_end = 0, expert_end = 0;
     for (std::size_t e = 0; e < at_view.size(); ++e) {
       const std::vector<double> s = at_home ? expert_scores[e] : scores_of(at_view[e]);
@@ -151,6 +156,12 @@ void run_view_probe(const ViewProbeOptions& o) {
       expert_end += real_at_ends(expert_scores[e], im_home.size(), steps, kStride) / static_cast<double>(at_view.size());
       from_expert.insert(from_expert.end(), im_away.begin(), im_away.end());
       back_home.insert(back_home.end(), im_home.begin(), im_home.end());
+      if (steps > 0) {
+        const std::vector<double> se = learner->imagined_discriminator_scores(at_expert[e], still, kStride);
+        const std::vector<double> sv = learner->imagined_discriminator_scores(at_view[e], still, kStride);
+        still_expert.insert(still_expert.end(), se.begin(), se.end());
+        still_view.insert(still_view.end(), sv.begin(), sv.end());
+      }
     }
     const Moments m = moments(scores);
     // How much of the real change in D the imagined camera move reproduces: away = the move from
@@ -162,13 +173,21 @@ void run_view_probe(const ViewProbeOptions& o) {
     };
     const std::string away_fraction = fraction(moments(from_expert).mean, expert_mean, real_end);
     const std::string home_fraction = fraction(moments(back_home).mean, m.mean, expert_end);
+    // The same with the camera held still as the start: what the move itself carries.
+    const double still_from_expert = moments(still_expert).mean, still_at_view = moments(still_view).mean;
+    auto net = [&](double imagined, double still_end, double start, double real_end) {
+      return view == sim::kExpertView || std::abs(real_end - start) < 1e-3 ? std::string() : f4((imagined - still_end) / (real_end - start));
+    };
+    const std::string away_net = net(moments(from_expert).mean, still_from_expert, expert_mean, real_end);
+    const std::string home_net = net(moments(back_home).mean, still_at_view, m.mean, expert_end);
     if (!o.quiet)
       std::fprintf(stderr, "view-probe %s %s=%g (%s): D %.4f +- %.4f; imagined from the expert view %.4f (real %.4f), to it %.4f (real %.4f)\n",
                    env.c_str(), o.vary.c_str(), sweep.values[k], spec.c_str(), m.mean, m.std, moments(from_expert).mean, real_end, moments(back_home).mean, expert_end);
     csv += env + "," + method + "," + std::to_string(ckpt_steps) + "," + o.policy + "," + o.vary + "," + fmt(sweep.values[k]) + "," + spec + "," +
            f4(sim::viewpoint_error(view)) + "," + std::to_string(o.episodes) + "," + std::to_string(scores.size()) + "," + f4(m.mean) + "," +
            f4(m.std) + "," + f4(m.logit) + "," + std::to_string(steps) + "," + f4(real_end) + "," + f4(moments(from_expert).mean) + "," + f4(expert_end) + "," +
-           f4(moments(back_home).mean) + "," + away_fraction + "," + home_fraction + "\n";
+           f4(moments(back_home).mean) + "," + away_fraction + "," + home_fraction + "," + f4(still_from_expert) + "," + f4(still_at_view) + "," +
+           away_net + "," + home_net + "\n";
     series.x.push_back(sweep.values[k]);
     series.y.push_back(m.mean);
     series.band.push_back(m.std);
