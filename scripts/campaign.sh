@@ -106,7 +106,9 @@ report_main() {
 [[ ${1:-} == --report ]] && { ship; report_main; exit 0; }
 commit=${1:-}; [[ -n $commit && $commit != -* ]] || usage
 shift
-lanes=2 steps=300000 preset=small plan=0
+# Every 2,000 env steps (two episodes, about a minute of a cell; a checkpoint costs 0.3 s): a
+# session's end kills the cells, and they lose what they did since their last checkpoint.
+lanes=2 steps=300000 preset=small plan=0 checkpoint_every=2000
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -134,7 +136,7 @@ export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 block() {
   local envs=$1 methods=$2 views=$3 seeds=$4
   local args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views"
-              --seeds "$seeds" --set "run.env_steps=$steps" --jobs "$lanes" --threads 1 --quiet)
+              --seeds "$seeds" --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every" --jobs "$lanes" --threads 1 --quiet)
   if ((plan)); then "$bin" "${args[@]}" --plan; return; fi
   echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
   nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2

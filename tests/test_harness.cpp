@@ -191,9 +191,11 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   ASSERT_TRUE(killed["cpu_s"].is_number());
   const double cpu_killed = killed["cpu_s"];
   EXPECT_GT(cpu_killed, 0.0);
-  // Without --resume the directory is refused (exit 2); with it the run completes.
+  // Without --resume the directory is refused (exit 2); with it the run completes, here with
+  // another checkpoint cadence (which a resume may change: the eval rows below stay the same).
   EXPECT_EQ(run_binary(with({"--out", b.string()})), 2);
-  ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume"})), 0);
+  ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume", "--set", "run.checkpoint_every=300"})), 0);
+  EXPECT_EQ(read_json_file(b / "config.json")["resolved"]["run"]["checkpoint_every"], 300);
   const json finished = read_json_file(b / "status.json"), alone = read_json_file(a / "status.json");
   EXPECT_EQ(finished["state"], "finished");
   ASSERT_TRUE(finished["cpu_s"].is_number());

@@ -169,7 +169,8 @@ void write_checkpoint(const fs::path& run_dir, const LoopState& state, const age
 }
 
 // Keys that may differ between a stored run and its resumption: the budget, the threads, the
-// test-only fault, and the learning rates (agent.*lr, at any depth), so that a run stopped by a
+// checkpoint cadence (resume is exact from any checkpoint, so a long run can go on checkpointing
+// more often, e.g. when sessions end by SIGKILL), the test-only fault, and the learning rates (agent.*lr, at any depth), so that a run stopped by a
 // non-finite loss can go on from its last good checkpoint with a smaller one.
 void erase_learning_rates(json& j) {
   if (!j.is_object()) return;
@@ -187,6 +188,7 @@ void erase_learning_rates(json& j) {
 json comparable(json cfg) {
   cfg["run"].erase("threads");
   cfg["run"].erase("env_steps");
+  cfg["run"].erase("checkpoint_every");
   cfg["run"].erase("fault_nan_at_update");
   if (cfg.contains("agent")) erase_learning_rates(cfg["agent"]);
   return cfg;
