@@ -115,6 +115,12 @@ class Learner {
     (void)camera_moves, (void)stride;
     return {};
   }
+  // What the model shows where that imagination ends: its decoder's mean image of the last
+  // imagined state, one per start (the same starts). Empty for a learner without a decoder.
+  virtual std::vector<sim::Image> imagined_end_frames(const Episode&, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
+    (void)camera_moves, (void)stride;
+    return {};
+  }
 };
 
 // A registered method: its name, its defaults and its factory.

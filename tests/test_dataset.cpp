@@ -152,7 +152,7 @@ TEST(DatasetCache, ChangingARenderSettingRebuildsChangingItBackReuses) {
   const fs::path plain = sb::bench::prepare_datasets(method, config_with({}), "", true).expert_demos;
   ASSERT_TRUE(fs::exists(plain));
   const auto stamp = fs::last_write_time(plain);
-  for (const std::string& set : {"sim.supersample=2", "sim.lookat=\"com\"", "sim.image_size=32", "run.time_limit=60", "sim.action_repeat=4",
+  for (const std::string set : {"sim.supersample=2", "sim.lookat=\"com\"", "sim.image_size=32", "run.time_limit=60", "sim.action_repeat=4",
                                  "sim.sensor_scale=[0.5,1,1]"}) {
     SCOPED_TRACE(set);
     const fs::path changed = sb::bench::prepare_datasets(method, config_with({set}), "", true).expert_demos;

@@ -532,7 +532,8 @@ TEST(ViewProbe, ScoresTheSameStatesFromEachViewAndRefusesBadInput) {
                                                "pairs", "d_mean", "d_std", "logit_mean", "imagine_steps", "real_d_at_end",
                                                "imagined_d_from_expert", "expert_real_d_at_end", "imagined_d_to_expert", "away_fraction",
                                                "home_fraction", "imagined_d_still_from_expert", "imagined_d_still_at_view",
-                                               "away_fraction_net", "home_fraction_net"}));
+                                               "away_fraction_net", "home_fraction_net", "pixel_mse_real_gap", "pixel_mse_still",
+                                               "pixel_mse_home", "pixel_home_fraction"}));
   EXPECT_EQ(rows[1][6], "d3a60e-45");
   EXPECT_EQ(rows[2][6], "d3a90e-45");
   EXPECT_EQ(rows[2][7], "0.0000");
@@ -567,6 +568,16 @@ TEST(ViewProbe, ScoresTheSameStatesFromEachViewAndRefusesBadInput) {
   }
   EXPECT_EQ(rows[2][22], "");
   EXPECT_EQ(rows[2][23], "");
+  // In pixels: the real frames of the two views differ, and the fraction follows from the errors.
+  for (int c : {24, 25, 26}) EXPECT_GT(num(1, c), 0.0) << c;
+  EXPECT_NEAR(num(1, 27), 1.0 - num(1, 26) / num(1, 25), 1e-3 / num(1, 25));
+  for (int c : {24, 25, 26, 27}) EXPECT_EQ(rows[2][c], "") << c;
+  EXPECT_TRUE(fs::exists(dir / "probe" / "view-probe-a-expert-frames.png"));
+  // A rerun gives the same bytes (the posterior draws are seeded).
+  ASSERT_EQ(sb::test::run_binary({"view-probe", "--run", run.string(), "--episodes", "1", "--quiet", "--out", (dir / "again").string(), "--vary", "a",
+                                  "--values", "60", "90"}),
+            0);
+  EXPECT_EQ(slurp(dir / "again" / "view-probe-a-expert.csv"), slurp(dir / "probe" / "view-probe-a-expert.csv"));
   EXPECT_TRUE(fs::exists(dir / "probe" / "view-probe-a-expert.png"));
   const fs::path dreamer = dir / "dreamer";
   ASSERT_EQ(sb::test::run_binary({"train", "--method", "dreamer", "--env", "cheetah", "--preset", "smoke", "--steps", "200", "--quiet", "--out", dreamer.string()}), 0);

@@ -83,6 +83,7 @@ class SensorAgent final : public Learner {
   Scalars update_flops() const override;
   std::vector<double> discriminator_scores(const Episode& episode) override;  // sensor_diagnostics.cpp
   std::vector<double> imagined_discriminator_scores(const Episode& episode, const std::vector<std::array<double, 3>>& camera_moves, int stride) override;
+  std::vector<sim::Image> imagined_end_frames(const Episode& episode, const std::vector<std::array<double, 3>>& camera_moves, int stride) override;
   void export_policy(const fs::path& file) const override;
   void import_policy(const fs::path& file) override;
 
@@ -95,6 +96,15 @@ class SensorAgent final : public Learner {
   void add_distinct_synthetic_episodes(int episodes, int length);
 
  private:
+  // The imagination of the two diagnostics above (sensor_diagnostics.cpp): the prior states
+  // camera_moves.size() steps after the posterior at every stride-th step, and those steps.
+  struct CameraImagination {
+    wm::LatentState end;
+    std::vector<long> starts;
+    torch::Tensor actions;  // the episode's, [T, 9]
+  };
+  CameraImagination imagine_camera_moves(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride);
+
   // Replay and demonstrations (sensor_agent.cpp).
   struct Batch {
     torch::Tensor images, actions, rewards, camera;

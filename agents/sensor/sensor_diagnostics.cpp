@@ -178,31 +178,55 @@ std::vector<double> SensorAgent::discriminator_scores(const Episode& ep) {
 
 // Imagination as the actors see it (prior steps from posterior starts), with the camera moved
 // by the given actions instead of the sensor policy's.
-std::vector<double> SensorAgent::imagined_discriminator_scores(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
-  if (env_reward() || ep.images.size() < 2) return {};
+SensorAgent::CameraImagination SensorAgent::imagine_camera_moves(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
   if (stride < 1) throw std::invalid_argument("stride must be positive");
-  torch::NoGradGuard no_grad;
+  CameraImagination out;
+  if (ep.images.size() < 2) return out;
   const auto [frames, acts] = episode_tensors(ep, env_.image_size);
+  out.actions = acts;
   const torch::Tensor images = frames.unsqueeze(0), actions = acts.unsqueeze(0);
   const long T = images.size(1), K = static_cast<long>(camera_moves.size());
-  std::vector<long> starts;
-  for (long t = 0; t + K + 1 < T; t += stride) starts.push_back(t);
-  if (starts.empty()) return {};
+  for (long t = 0; t + K + 1 < T; t += stride) out.starts.push_back(t);
+  if (out.starts.empty()) return out;
   const torch::Tensor embed = model_->encoder->forward(wm::preprocess(images)).reshape({1, T, -1});
   const wm::LatentState post = model_->observe(embed, actions).flat_post;
-  const torch::Tensor idx = torch::tensor(starts, torch::kLong);
-  wm::LatentState s;
+  const torch::Tensor idx = torch::tensor(out.starts, torch::kLong);
   for (const wm::State& p : post.parts)
-    s.parts.push_back({p.mean.index_select(0, idx), p.std.index_select(0, idx), p.stoch.index_select(0, idx), p.deter.index_select(0, idx)});
+    out.end.parts.push_back({p.mean.index_select(0, idx), p.std.index_select(0, idx), p.stoch.index_select(0, idx), p.deter.index_select(0, idx)});
   for (long k = 0; k < K; ++k) {
     torch::Tensor a = acts.index_select(0, idx + (k + 1)).clone();
     for (int i = 0; i < 3; ++i) a.select(1, 6 + i).fill_(camera_moves[k][i]);
-    s = model_->img_step(s, a);
+    out.end = model_->img_step(out.end, a);
   }
-  torch::Tensor next = acts.index_select(0, idx + (K + 1)).clone();
+  return out;
+}
+
+std::vector<double> SensorAgent::imagined_discriminator_scores(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
+  if (env_reward()) return {};
+  torch::NoGradGuard no_grad;
+  const CameraImagination im = imagine_camera_moves(ep, camera_moves, stride);
+  if (im.starts.empty()) return {};
+  const long K = static_cast<long>(camera_moves.size());
+  torch::Tensor next = im.actions.index_select(0, torch::tensor(im.starts, torch::kLong) + (K + 1)).clone();
   next.narrow(1, 6, 3).zero_();
-  const torch::Tensor pairs = torch::cat({s.feat(), next.narrow(-1, 0, disc_action_dims())}, -1);
-  return to_vector(torch::sigmoid(disc_->logits_all(pairs)).reshape({cfg_.ensemble[0], static_cast<long>(starts.size())}).mean(0));
+  const torch::Tensor pairs = torch::cat({im.end.feat(), next.narrow(-1, 0, disc_action_dims())}, -1);
+  return to_vector(torch::sigmoid(disc_->logits_all(pairs)).reshape({cfg_.ensemble[0], static_cast<long>(im.starts.size())}).mean(0));
+}
+
+std::vector<sim::Image> SensorAgent::imagined_end_frames(const Episode& ep, const std::vector<std::array<double, 3>>& camera_moves, int stride) {
+  torch::NoGradGuard no_grad;
+  const CameraImagination im = imagine_camera_moves(ep, camera_moves, stride);
+  if (im.starts.empty()) return {};
+  // The decoder's mean image in [-0.5, 0.5] (wm::preprocess's range) back to 8-bit RGB, HWC.
+  const torch::Tensor rgb = ((model_->decoder->forward(im.end.feat()) + 0.5) * 255.0).round().clamp(0, 255).to(torch::kUInt8).permute({0, 2, 3, 1}).contiguous();
+  std::vector<sim::Image> out;
+  for (long i = 0; i < rgb.size(0); ++i) {
+    sim::Image img{static_cast<int>(rgb.size(2)), static_cast<int>(rgb.size(1)), {}};
+    const std::uint8_t* p = rgb[i].data_ptr<std::uint8_t>();
+    img.rgb.assign(p, p + rgb[i].numel());
+    out.push_back(std::move(img));
+  }
+  return out;
 }
 
 void SensorAgent::add_distinct_synthetic_episodes(int episodes, int length) {

@@ -10,7 +10,10 @@
 // the expert's; D scores where imagination ends, against D on the real states there. A control
 // imagines the same number of steps with the camera held still, from both starts: D drifts in
 // imagination whatever the camera does (its negatives are imagined states), and the *_net
-// fractions count only what the move adds to that drift.
+// fractions count only what the move adds to that drift. In pixels, the same question without D:
+// the decoder's image where the imagined way home ends, against the real expert-view frame of
+// that step, beside the imagined still camera's (pixel_home_fraction = 1 - their ratio of mean
+// squared errors); a figure shows one such step per view.
 // Writes OUT/view-probe-<vary>-<policy>.csv and .png (default OUT: RUN/view-probe).
 #include <algorithm>
 #include <array>
@@ -71,6 +74,17 @@ double real_at_ends(const std::vector<double>& real, std::size_t starts, long k,
 }
 
 
+// Mean squared difference of two same-sized images, pixel values in [0, 1].
+double squared_error(const sim::Image& a, const sim::Image& b) {
+  if (a.rgb.size() != b.rgb.size()) throw std::runtime_error("view-probe: frames of different sizes");
+  double s = 0;
+  for (std::size_t i = 0; i < a.rgb.size(); ++i) {
+    const double d = (static_cast<double>(a.rgb[i]) - static_cast<double>(b.rgb[i])) / 255.0;
+    s += d * d;
+  }
+  return s / static_cast<double>(a.rgb.size());
+}
+
 Moments moments(const std::vector<double>& d) {
   Moments m;
   if (d.empty()) return {NAN, NAN, NAN};
@@ -98,6 +112,7 @@ void run_view_probe(const ViewProbeOptions& o) {
   check_writable(out / (stem + ".csv"));
 
   agents::set_compute_threads(o.threads);
+  agents::seed_torch(o.seed);  // D reads posterior draws: the same draws on every rerun
   auto learner = make_learner(config, {});  // scoring needs no datasets
   load_learner_state(*learner, checkpoint);
   const long ckpt_steps = read_json_file(checkpoint / "harness.json").value("env_steps", 0L);
@@ -127,8 +142,10 @@ void run_view_probe(const ViewProbeOptions& o) {
 
   std::string csv = "env,method,checkpoint_env_steps,policy,vary,value,view,view_error,episodes,pairs,d_mean,d_std,logit_mean,"
                     "imagine_steps,real_d_at_end,imagined_d_from_expert,expert_real_d_at_end,imagined_d_to_expert,away_fraction,home_fraction,"
-                    "imagined_d_still_from_expert,imagined_d_still_at_view,away_fraction_net,home_fraction_net\n";
+                    "imagined_d_still_from_expert,imagined_d_still_at_view,away_fraction_net,home_fraction_net,"
+                    "pixel_mse_real_gap,pixel_mse_still,pixel_mse_home,pixel_home_fraction\n";
   Series series, away, home;
+  std::vector<cv::Mat> frame_tiles;  // per view: real, imagined still, imagined home, real expert view
   series.label = "D on real " + o.policy + " states from each view (mean +- std over step pairs)";
   away.label = "D after imagining the camera move from the expert view to it";
   home.label = "D after imagining the camera move from it to the expert view";
@@ -146,6 +163,8 @@ void run_view_probe(const ViewProbeOptions& o) {
     const long steps = static_cast<long>(to_view.size());
     const std::vector<std::array<double, 3>> still(static_cast<std::size_t>(steps), std::array<double, 3>{0.0, 0.0, 0.0});
     std::vector<double> scores, from_expert, back_home, still_expert, still_view;
+    double gap_se = 0, still_se = 0, home_se = 0;  // summed squared pixel errors against the real expert-view frames
+    long frames_compared = 0;
     double real_end = 0, expert_end = 0;
     for (std::size_t e = 0; e < at_view.size(); ++e) {
       const std::vector<double> s = at_home ? expert_scores[e] : scores_of(at_view[e]);
@@ -161,6 +180,22 @@ void run_view_probe(const ViewProbeOptions& o) {
         const std::vector<double> sv = learner->imagined_discriminator_scores(at_view[e], still, kStride);
         still_expert.insert(still_expert.end(), se.begin(), se.end());
         still_view.insert(still_view.end(), sv.begin(), sv.end());
+        const std::vector<sim::Image> home_frames = learner->imagined_end_frames(at_view[e], to_expert, kStride);
+        const std::vector<sim::Image> still_frames = learner->imagined_end_frames(at_view[e], still, kStride);
+        for (std::size_t i = 0; i < home_frames.size(); ++i) {
+          const std::size_t t = i * kStride + static_cast<std::size_t>(steps);  // the step where imagination ends
+          const sim::Image& target = at_expert[e].images.at(t);
+          gap_se += squared_error(at_view[e].images.at(t), target);
+          still_se += squared_error(still_frames.at(i), target);
+          home_se += squared_error(home_frames.at(i), target);
+          ++frames_compared;
+          if (e == 0 && i == home_frames.size() / 2)  // one step per view for the figure
+            for (const auto& [frame, caption] : {std::pair<const sim::Image&, std::string>{at_view[e].images.at(t), spec + " real"},
+                                                 {still_frames.at(i), "imagined, still"},
+                                                 {home_frames.at(i), "imagined, home"},
+                                                 {target, "expert view, real"}})
+              frame_tiles.push_back(labelled(to_bgr(frame, 2), caption));
+        }
       }
     }
     const Moments m = moments(scores);
@@ -180,6 +215,8 @@ void run_view_probe(const ViewProbeOptions& o) {
     };
     const std::string away_net = net(moments(from_expert).mean, still_from_expert, expert_mean, real_end);
     const std::string home_net = net(moments(back_home).mean, still_at_view, m.mean, expert_end);
+    const double per_frame = frames_compared ? 1.0 / static_cast<double>(frames_compared) : NAN;
+    const double gap_mse = gap_se * per_frame, still_mse = still_se * per_frame, home_mse = home_se * per_frame;
     if (!o.quiet)
       std::fprintf(stderr, "view-probe %s %s=%g (%s): D %.4f +- %.4f; imagined from the expert view %.4f (real %.4f), to it %.4f (real %.4f)\n",
                    env.c_str(), o.vary.c_str(), sweep.values[k], spec.c_str(), m.mean, m.std, moments(from_expert).mean, real_end, moments(back_home).mean, expert_end);
@@ -187,7 +224,8 @@ void run_view_probe(const ViewProbeOptions& o) {
            f4(sim::viewpoint_error(view)) + "," + std::to_string(o.episodes) + "," + std::to_string(scores.size()) + "," + f4(m.mean) + "," +
            f4(m.std) + "," + f4(m.logit) + "," + std::to_string(steps) + "," + f4(real_end) + "," + f4(moments(from_expert).mean) + "," + f4(expert_end) + "," +
            f4(moments(back_home).mean) + "," + away_fraction + "," + home_fraction + "," + f4(still_from_expert) + "," + f4(still_at_view) + "," +
-           away_net + "," + home_net + "\n";
+           away_net + "," + home_net + "," + f4(gap_mse) + "," + f4(still_mse) + "," + f4(home_mse) + "," +
+           (still_mse > 0 ? f4(1.0 - home_mse / still_mse) : std::string()) + "\n";
     series.x.push_back(sweep.values[k]);
     series.y.push_back(m.mean);
     series.band.push_back(m.std);
@@ -205,6 +243,7 @@ void run_view_probe(const ViewProbeOptions& o) {
   plot.series.push_back(away);
   plot.series.push_back(home);
   write_image(out / (stem + ".png"), plot.render());
+  if (!frame_tiles.empty()) write_image(out / (stem + "-frames.png"), grid(frame_tiles, 4));
   if (!o.quiet) std::fprintf(stderr, "view-probe: wrote %s\n", (out / (stem + ".csv")).c_str());
 }
 
