@@ -553,6 +553,38 @@ TEST_F(MethodRunTest, DiscriminatorNegativesSwitchRunsEachSource) {
   EXPECT_THROW(bench::make_learner(cfg, data), std::exception);
 }
 
+// agent.disc_input=deter: D reads the GRU state alone (its first layer narrower by the stochastic
+// width), the run trains with finite D outputs and differs from the default's; the decoupled
+// model and a bad value are refused.
+TEST_F(MethodRunTest, DiscriminatorOnTheGruStateAloneRuns) {
+  std::set<std::string> d_losses;
+  for (const char* input : {"feat", "deter"}) {
+    SCOPED_TRACE(input);
+    bench::RunRequest req;
+    req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {std::string("agent.disc_input=") + input});
+    req.dir = dir / (std::string("disc-input-") + input);
+    req.quiet = true;
+    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
+    bench::run_training(req);
+    const auto train = bench::read_csv(req.dir / "train.csv");
+    ASSERT_GE(train.size(), 2u);
+    for (const char* key : {"d_loss", "d_expert", "d_imagined"}) {
+      const auto col = std::find(train[0].begin(), train[0].end(), key);
+      ASSERT_NE(col, train[0].end()) << key;
+      EXPECT_TRUE(std::isfinite(std::stod(train.back()[col - train[0].begin()]))) << key;
+      if (std::string(key) == "d_loss") d_losses.insert(train.back()[col - train[0].begin()]);
+    }
+  }
+  EXPECT_EQ(d_losses.size(), 2u);
+  agents::DataPaths data;
+  data.expert_demos = demos;
+  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{{"disc_input", "stoch"}, {"decoupled", true}}) {
+    nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {"agent.disc_input=deter"});
+    cfg["agent"][key] = value;
+    EXPECT_THROW(bench::make_learner(cfg, data), std::exception) << key;
+  }
+}
+
 // A run directory made before a config key existed still loads: the key takes its default.
 TEST_F(MethodRunTest, ConfigOfAnOlderRunWithoutANewerKeyStillLoads) {
   nlohmann::json cfg = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {});

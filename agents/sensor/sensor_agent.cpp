@@ -36,7 +36,7 @@ SensorAgent::SensorAgent(const LearnerContext& ctx)
   policy_ = Policy(cfg_, model_->feat_dims(), model_->part_ranges());
   nn::Act elu = nn::Act::kELU;
   critic_ = nn::mlp(model_->feat_dims(), std::vector<int>(cfg_.critic_layers, cfg_.critic_units), 1, elu);
-  if (!env_reward()) disc_ = Ensemble(cfg_.ensemble[0], model_->feat_dims() + disc_action_dims(), cfg_.disc_units, cfg_.disc_layers);
+  if (!env_reward()) disc_ = Ensemble(cfg_.ensemble[0], disc_state_dims() + disc_action_dims(), cfg_.disc_units, cfg_.disc_layers);
   wm::glorot_init(*policy_);
   if (cfg_.sensor_init_std > 0) policy_->start_camera_still(cfg_.sensor_init_std);
   policy_->bound_camera_mean(cfg_.sensor_mean_bound);

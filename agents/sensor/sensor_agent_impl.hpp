@@ -141,6 +141,11 @@ class SensorAgent final : public Learner {
   Imagined imagine(const wm::LatentState& start);
   // D inputs: (s_t, a^z_t) pairs.
   int disc_action_dims() const { return cfg_.disc_action == "all" ? 9 : 6; }
+  // What D reads of a latent feature [..., stoch + deter] (agent.disc_input), and its width.
+  torch::Tensor disc_state(const torch::Tensor& feat) const {
+    return cfg_.disc_input == "deter" ? feat.narrow(-1, model_->cfg.stoch, model_->cfg.deter) : feat;
+  }
+  int disc_state_dims() const { return cfg_.disc_input == "deter" ? model_->cfg.deter : model_->feat_dims(); }
   torch::Tensor policy_pairs(const Imagined& im) const;
   torch::Tensor posterior_pairs(const torch::Tensor& post_feat, const torch::Tensor& actions) const;
   torch::Tensor expert_pairs();

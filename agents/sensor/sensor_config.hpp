@@ -78,6 +78,11 @@ struct SensorConfig {
   // two together. A D trained on replay alone calls the imagined pairs expert-like (they lie off
   // the posterior distribution), so the policy can climb D in imagination only.
   std::string disc_negatives = "imagined";
+  // The latent part D reads beside the actions: "feat" = the whole state s = (stochastic,
+  // deterministic), as the paper; "deter" = the GRU state alone, which prior and posterior share
+  // (view-probe, issue 18: along d the imagined pictures go home but D on the whole imagined
+  // state does not rise, as if D told prior from posterior draws). The coupled model only.
+  std::string disc_input = "feat";
   // The camera-gradient probe (cam_grad_* in train.csv), once per train() call; a diagnostic
   // that costs about half an update, so off when profiling.
   bool camera_probe = true;
@@ -139,13 +144,15 @@ struct SensorConfig {
     if (!(camera_head >= 0)) throw std::invalid_argument("config key 'agent.camera_head' must be >= 0");
     if (disc_negatives != "imagined" && disc_negatives != "replay" && disc_negatives != "both")
       throw std::invalid_argument("config key 'agent.disc_negatives' must be imagined, replay or both");
+    if (disc_input != "feat" && disc_input != "deter") throw std::invalid_argument("config key 'agent.disc_input' must be feat or deter");
+    if (disc_input == "deter" && decoupled) throw std::invalid_argument("agent.disc_input=deter needs the coupled world model (agent.decoupled=false)");
   }
 };
 
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SensorConfig, world_model, active_sensing, separate_actors, decoupled, ensemble, eps0, reward, bootstrap,
                                    horizon, return_k, gamma, batch_size, seq_len, model_lr, disc_lr, actor_lr, critic_lr, weight_decay,
                                    grad_clip, gp_weight, expl_noise, min_reward, sensor_init_std, sensor_mean_bound, actor_units, actor_layers, critic_units, critic_layers,
-                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, camera_probe, bf16_matmul,
+                                   disc_units, disc_layers, state_units, prefill, disc_action, disc_negatives, disc_input, camera_probe, bf16_matmul,
                                    prefill_sensor_scale, sensor_expl_noise, sensor_expl_noise_axes, gp_mix, actor_input_grad, return_kind, lambda,
                                    target_critic_every, sensor_eval, prefill_sensor, prefill_sweep_steps, pessimism, prior_heads,
                                    reward_source, reward_units, reward_layers, camera_head)

@@ -209,7 +209,7 @@ std::vector<double> SensorAgent::imagined_discriminator_scores(const Episode& ep
   const long K = static_cast<long>(camera_moves.size());
   torch::Tensor next = im.actions.index_select(0, torch::tensor(im.starts, torch::kLong) + (K + 1)).clone();
   next.narrow(1, 6, 3).zero_();
-  const torch::Tensor pairs = torch::cat({im.end.feat(), next.narrow(-1, 0, disc_action_dims())}, -1);
+  const torch::Tensor pairs = torch::cat({disc_state(im.end.feat()), next.narrow(-1, 0, disc_action_dims())}, -1);
   return to_vector(torch::sigmoid(disc_->logits_all(pairs)).reshape({cfg_.ensemble[0], static_cast<long>(im.starts.size())}).mean(0));
 }
 

@@ -69,13 +69,13 @@ SensorAgent::Imagined SensorAgent::imagine(const wm::LatentState& start) {
 
 torch::Tensor SensorAgent::policy_pairs(const Imagined& im) const {
   const long H = im.act.size(0);
-  return torch::cat({im.feat.narrow(0, 0, H), im.act.narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
+  return torch::cat({disc_state(im.feat.narrow(0, 0, H)), im.act.narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1);
 }
 
 // Posterior (s_t, a_{t+1}) pairs of filtered sequences (a_{t+1} is the action taken after s_t), detached.
 torch::Tensor SensorAgent::posterior_pairs(const torch::Tensor& post_feat, const torch::Tensor& actions) const {
   const long T = post_feat.size(1);
-  return torch::cat({post_feat.narrow(1, 0, T - 1), actions.narrow(1, 1, T - 1).narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1).detach();
+  return torch::cat({disc_state(post_feat.narrow(1, 0, T - 1)), actions.narrow(1, 1, T - 1).narrow(-1, 0, disc_action_dims())}, -1).flatten(0, 1).detach();
 }
 
 // Expert posterior pairs, without gradients.
