@@ -432,6 +432,16 @@ struct MethodRunTest : ::testing::Test {
     test::record_random_demos("walker", demos);
   }
   static void TearDownTestSuite() { fs::remove_all(dir); }
+  // A smoke-preset walker SENSOR run from Hard with one --set, into dir/name; its train.csv.
+  static std::vector<std::vector<std::string>> train_with(const std::string& set, const std::string& name) {
+    bench::RunRequest req;
+    req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {set});
+    req.dir = dir / name;
+    req.quiet = true;
+    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
+    bench::run_training(req);
+    return bench::read_csv(req.dir / "train.csv");
+  }
 };
 
 }  // namespace
@@ -525,14 +535,7 @@ TEST_F(MethodRunTest, DiscriminatorNegativesSwitchRunsEachSource) {
   std::set<std::string> d_losses;  // D's loss on the same seed and data differs with its negatives
   for (const char* negatives : {"imagined", "replay", "both"}) {
     SCOPED_TRACE(negatives);
-    bench::RunRequest req;
-    req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke",
-                                       {std::string("agent.disc_negatives=") + negatives});
-    req.dir = dir / (std::string("negatives-") + negatives);
-    req.quiet = true;
-    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
-    bench::run_training(req);
-    const auto train = bench::read_csv(req.dir / "train.csv");
+    const auto train = train_with(std::string("agent.disc_negatives=") + negatives, std::string("negatives-") + negatives);
     ASSERT_GE(train.size(), 2u);
     for (const char* key : {"d_loss", "d_expert", "d_imagined", "d_replay"}) {
       const auto col = std::find(train[0].begin(), train[0].end(), key);
@@ -560,13 +563,7 @@ TEST_F(MethodRunTest, DiscriminatorOnTheGruStateAloneRuns) {
   std::set<std::string> d_losses;
   for (const char* input : {"feat", "deter"}) {
     SCOPED_TRACE(input);
-    bench::RunRequest req;
-    req.config = bench::resolve_config(bench::find_method("sensor"), "walker", "d5a60e-20", 0, "smoke", {std::string("agent.disc_input=") + input});
-    req.dir = dir / (std::string("disc-input-") + input);
-    req.quiet = true;
-    req.data.expert_demos = req.data.prior_expert_view = req.data.prior_agent_view = demos;
-    bench::run_training(req);
-    const auto train = bench::read_csv(req.dir / "train.csv");
+    const auto train = train_with(std::string("agent.disc_input=") + input, std::string("disc-input-") + input);
     ASSERT_GE(train.size(), 2u);
     for (const char* key : {"d_loss", "d_expert", "d_imagined"}) {
       const auto col = std::find(train[0].begin(), train[0].end(), key);
