@@ -213,6 +213,27 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   fs::remove_all(b);
 }
 
+// eval --trace: one row per agent step of every episode (reward, camera, view error, the
+// proprioceptive observation), whose rewards sum to the returns --json reports.
+TEST(Eval, TraceHasEveryAgentStepAndItsRewardsSumToTheReturns) {
+  const fs::path dir = fresh_dir("eval-trace");
+  ASSERT_EQ(run_binary({"train", "--method", "sac-state", "--env", "cheetah", "--preset", "smoke", "--steps", "200", "--quiet", "--out", (dir / "run").string()}), 0);
+  std::string out;
+  ASSERT_EQ(sb::test::run_captured({"eval", "--run", (dir / "run").string(), "--episodes", "2", "--json", "--trace", (dir / "trace.csv").string()}, &out), 0);
+  const json j = json::parse(out.substr(out.rfind('{')));
+  const auto rows = read_csv(dir / "trace.csv");
+  ASSERT_GT(rows.size(), 3u);
+  EXPECT_EQ(std::vector<std::string>(rows[0].begin(), rows[0].begin() + 8),
+            (std::vector<std::string>{"episode", "t", "reward", "camera_d", "camera_a", "camera_e", "view_error", "proprio_0"}));
+  EXPECT_EQ(rows[0].size(), 7u + 17u);  // cheetah's 17 proprioceptive numbers
+  std::vector<double> sums(2, 0.0);
+  for (std::size_t i = 1; i < rows.size(); ++i) sums.at(std::stoi(rows[i][0])) += std::stod(rows[i][2]);
+  EXPECT_EQ(rows[1][1], "1");
+  EXPECT_EQ(rows.size(), 1u + 2u * std::stoul(rows.back()[1]));  // both episodes, every step
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(sums[k], j["returns"][k].get<double>(), 1e-4 * (rows.size() - 1)) << k;  // 4-decimal rows
+  fs::remove_all(dir);
+}
+
 // SENSOR keeps its episodes in RUN/episodes, written once as each ends; a checkpoint names how
 // many it covers. Killed at a checkpoint, with what a kill during the next append leaves behind
 // (a torn episode file past the checkpoint's count, a stray temporary), it resumes to the same

@@ -32,22 +32,11 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 using sb::test::error_of;
+using sb::test::run_captured;
 
 namespace {
 
 
-// Runs the binary with its stdout captured (stderr to /dev/null); returns the exit code.
-int run_captured(const std::vector<std::string>& args, std::string* out) {
-  std::string cmd = SB_BINARY;
-  for (const auto& a : args) cmd += " '" + a + "'";
-  cmd += " 2>/dev/null";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  char buf[4096];
-  out->clear();
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out->append(buf, n);
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 std::vector<fs::path> trial_dirs(const fs::path& study) {
   std::vector<fs::path> out;

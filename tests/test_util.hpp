@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -46,6 +47,19 @@ inline int run_binary(const std::vector<std::string>& args, pid_t* child = nullp
   if (!wait) return 0;
   int status = 0;
   ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Runs build/sensorbench ARGS with its stdout captured (stderr to /dev/null); returns the exit code.
+inline int run_captured(const std::vector<std::string>& args, std::string* out) {
+  std::string cmd = SB_BINARY;
+  for (const auto& a : args) cmd += " '" + a + "'";
+  cmd += " 2>/dev/null";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  char buf[4096];
+  out->clear();
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out->append(buf, n);
+  const int status = ::pclose(p);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 

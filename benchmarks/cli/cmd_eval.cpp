@@ -7,8 +7,10 @@
 #include "benchmarks/harness/usage_error.hpp"
 #include "benchmarks/cli/commands.hpp"
 #include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/image_io.hpp"
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/report/report.hpp"
 
 namespace sb::bench {
 
@@ -22,6 +24,7 @@ struct EvalOptions {
   int episodes = 10;
   std::uint64_t seed = 0;
   bool json = false;
+  std::string trace;  // per-step CSV
 };
 
 void run_eval(const EvalOptions& o) {
@@ -50,7 +53,26 @@ void run_eval(const EvalOptions& o) {
   const agents::MethodInfo& method = find_method(config.at("method"));
   auto learner = make_learner(config, {});  // acting needs no datasets
   load_learner_state(*learner, source);
-  const EvalResult r = evaluate(*learner, make_env_config(config, method.needs), o.episodes, config.at("seed").get<std::uint64_t>() + o.seed);
+  // --trace: every agent step's reward, camera, view error and proprioceptive observation, to
+  // tell when in an episode the camera or the body goes wrong.
+  std::string trace;
+  EvalStepHook hook;
+  if (!o.trace.empty()) {
+    check_writable(o.trace);
+    hook = [&trace](int k, int t, const sim::Step& s) {
+      if (trace.empty()) {
+        trace = "episode,t,reward,camera_d,camera_a,camera_e,view_error";
+        for (std::size_t i = 0; i < s.obs.proprio.size(); ++i) trace += ",proprio_" + std::to_string(i);
+        trace += "\n";
+      }
+      trace += std::to_string(k) + "," + std::to_string(t) + "," + f4(s.reward) + "," + f4(s.obs.camera.d) + "," + f4(s.obs.camera.a) + "," +
+               f4(s.obs.camera.e) + "," + f4(sim::viewpoint_error(s.obs.camera));
+      for (double x : s.obs.proprio) trace += "," + f4(x);
+      trace += "\n";
+    };
+  }
+  const EvalResult r = evaluate(*learner, make_env_config(config, method.needs), o.episodes, config.at("seed").get<std::uint64_t>() + o.seed, hook);
+  if (!o.trace.empty()) write_file_atomic(o.trace, trace);
   const sim::Viewpoint cam = r.mean_final_camera();
   std::printf("%s on %s from %s: return %.1f +- %.1f over %d episodes; final camera %s, view error %.3f -> %.3f\n",
               config["method"].get<std::string>().c_str(), config["env"].get<std::string>().c_str(), config["view"].get<std::string>().c_str(), r.mean(),
@@ -86,6 +108,7 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--episodes", o->episodes, "evaluation episodes")->capture_default_str()->check(CLI::Range(1, 10000));
   cmd->add_option("--seed", o->seed, "offset of the evaluation seeds")->capture_default_str();
   cmd->add_flag("--json", o->json, "print one JSON object as the last line");
+  cmd->add_option("--trace", o->trace, "write every agent step (reward, camera, view error, proprio) to this CSV");
   cmd->callback([o] { run_eval(*o); });
 }
 

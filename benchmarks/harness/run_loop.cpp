@@ -313,7 +313,7 @@ void collect_episode(agents::Learner& learner, sim::Env& env, std::uint64_t seed
   }
 }
 
-EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed) {
+EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed, const EvalStepHook& on_step) {
   sim::Env env(env_config);
   EvalResult result;
   for (int k = 0; k < episodes; ++k) {
@@ -330,6 +330,7 @@ EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, 
       ret += s.reward;
       obs = s.obs;
       cams.push_back(obs.camera);
+      if (on_step) on_step(k, static_cast<int>(cams.size()) - 1, s);
       if (s.terminated || s.truncated) break;
     }
     result.returns.push_back(ret);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <vector>
@@ -51,8 +52,10 @@ struct EvalResult {
   double mean_view_error(bool final) const;  // to the expert view
 };
 
-// K episodes with deterministic actions from the config's start view, with fixed seeds.
-EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed);
+// K episodes with deterministic actions from the config's start view, with fixed seeds;
+// `on_step` (if given) sees every step: episode k, agent step t (from 1), and the step.
+using EvalStepHook = std::function<void(int episode, int t, const sim::Step& step)>;
+EvalResult evaluate(agents::Learner& learner, const sim::EnvConfig& env_config, int episodes, std::uint64_t seed, const EvalStepHook& on_step = {});
 
 // One training episode with the learner's exploratory actions, every transition observed.
 void collect_episode(agents::Learner& learner, sim::Env& env, std::uint64_t seed);
