@@ -117,6 +117,10 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   };
   EXPECT_FALSE(final_rows[1].at(column(final_rows, "iqm_ci_low")).empty());
   EXPECT_EQ(final_rows[1].at(column(final_rows, "interval")), "95% stratified bootstrap over 2 seeds");
+  // The camera's error over the whole final-eval episodes (camera.csv): this method's camera
+  // never moves, so it is the start view's.
+  for (std::size_t i = 1; i < final_rows.size(); ++i)
+    EXPECT_EQ(final_rows[i].at(column(final_rows, "view_error_median")), final_rows[i].at(column(final_rows, "view_error_start"))) << i;
   const auto curve_rows = read_csv(runs / "report1" / "curves.csv");
   EXPECT_FALSE(curve_rows.back().at(column(curve_rows, "iqm_ci_high")).empty());
   // summary.md: the same rows as markdown, rounded; identical across reruns.

@@ -125,13 +125,33 @@ struct Final {
   Pooled ret;
   IqmInterval iqm;
   double err_start = kNaN, err_final = kNaN, d = kNaN, a = kNaN, e = kNaN;
+  double err_median = kNaN;  // the camera's error over the whole episode, not only at its end
 };
+
+// The median over agent steps of the camera's error to the expert view in each episode of the
+// run's evaluation at `step` (camera.csv), averaged over those episodes; NaN without the file.
+double median_view_error(const fs::path& run_dir, long step) {
+  const fs::path file = run_dir / "camera.csv";
+  if (!fs::exists(file)) return kNaN;
+  std::map<std::string, std::vector<double>> by_episode;
+  const auto rows = read_csv(file);  // env_step, episode, t, d, a, e
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    if (rows[i].size() >= 6 && std::stol(rows[i][0]) == step)
+      by_episode[rows[i][1]].push_back(sim::viewpoint_error({num(rows[i][3]), num(rows[i][4]), num(rows[i][5])}));
+  std::vector<double> medians;
+  for (auto& [episode, errors] : by_episode) {
+    std::sort(errors.begin(), errors.end());
+    const std::size_t n = errors.size();
+    medians.push_back(n % 2 ? errors[n / 2] : 0.5 * (errors[n / 2 - 1] + errors[n / 2]));
+  }
+  return mean_of(medians);
+}
 
 // The last evaluation of each seed, pooled.
 Final final_of(const std::vector<const RunRecord*>& group) {
   Final f;
   std::vector<RunRecord::Eval> last;
-  std::vector<double> es, ef, d, a, e;
+  std::vector<double> es, ef, d, a, e, em;
   std::vector<std::vector<double>> episodes;
   f.env_steps = std::numeric_limits<long>::max();
   for (const RunRecord* r : group) {
@@ -140,7 +160,9 @@ Final final_of(const std::vector<const RunRecord*>& group) {
     last.push_back(x);
     f.env_steps = std::min(f.env_steps, x.env_step);
     es.push_back(x.view_error_start), ef.push_back(x.view_error_final), d.push_back(x.camera_d), a.push_back(x.camera_a), e.push_back(x.camera_e);
+    em.push_back(median_view_error(r->dir, x.env_step));
   }
+  f.err_median = mean_of(em);
   f.ret = pool(last);
   f.iqm = iqm_interval(episodes);
   f.err_start = mean_of(es), f.err_final = mean_of(ef), f.d = mean_of(d), f.a = mean_of(a), f.e = mean_of(e);
@@ -176,7 +198,7 @@ std::vector<CurvePoint> curve_of(const std::vector<const RunRecord*>& group) {
 void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::ostringstream s;
   s << "env,method,view,seeds,env_steps,return_mean,return_std,normalized_mean,view_error_start,view_error_final,"
-       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged,iqm,iqm_ci_low,iqm_ci_high,interval\n";
+       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged,iqm,iqm_ci_low,iqm_ci_high,interval,view_error_median\n";
   for (const auto& g : groups_of(runs)) {
     const Final f = final_of(g);
     const double expert = expert_return(g[0]->env);
@@ -184,7 +206,7 @@ void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
       << f4(f.ret.std) << ',' << f4(f.ret.mean / expert) << ',' << f4(f.err_start) << ',' << f4(f.err_final) << ',' << view_label(g[0]->view)
       << ',' << f4(expert) << ',' << f.ret.episodes << ',' << f4(f.d) << ',' << f4(f.a) << ',' << f4(f.e) << ',' << (g[0]->privileged ? 1 : 0)
       << ',' << f4(f.iqm.iqm) << ',' << (f.iqm.has_interval ? f4(f.iqm.low) : "") << ',' << (f.iqm.has_interval ? f4(f.iqm.high) : "") << ','
-      << f.iqm.note << '\n';
+      << f.iqm.note << ',' << f4(f.err_median) << '\n';
   }
   write_file_atomic(out / "final.csv", s.str());
 }
@@ -263,8 +285,8 @@ void write_summary_md(const fs::path& out, bool with_goal) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
   s << "# Report summary\n\nWritten by `sensorbench report` from `final.csv` and `consistency.csv` beside this file; the CSVs hold every digit.\n\n";
-  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | IQM [95% CI] | normalised | camera error start -> final |\n"
-       "|---|---|---|---|---|---|---|---|---|\n";
+  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | IQM [95% CI] | normalised | camera error start -> final | camera error, episode median |\n"
+       "|---|---|---|---|---|---|---|---|---|---|\n";
   if (!final_rows.empty()) {
     const auto& h = final_rows[0];
     for (std::size_t i = 1; i < final_rows.size(); ++i) {
@@ -276,7 +298,7 @@ void write_summary_md(const fs::path& out, bool with_goal) {
         << (r.at(col(h, "iqm_ci_low")).empty() ? " (" + r.at(col(h, "interval")) + ")"
                                               : " [" + md_number(r.at(col(h, "iqm_ci_low")), 1) + ", " + md_number(r.at(col(h, "iqm_ci_high")), 1) + "]")
         << " | " << md_number(r.at(col(h, "normalized_mean")), 3) << " | " << md_number(r.at(col(h, "view_error_start")), 2) << " -> "
-        << md_number(r.at(col(h, "view_error_final")), 2) << " |\n";
+        << md_number(r.at(col(h, "view_error_final")), 2) << " | " << md_number(r.at(col(h, "view_error_median")), 2) << " |\n";
     }
   }
   const auto cons = read_csv(out / "consistency.csv");
