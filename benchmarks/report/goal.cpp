@@ -27,6 +27,13 @@ double mean(const std::vector<double>& v) {
   return s / static_cast<double>(v.size());
 }
 
+// Every seed's values in one list.
+std::vector<double> flatten(const Seeds& seeds) {
+  std::vector<double> all;
+  for (const auto& s : seeds) all.insert(all.end(), s.begin(), s.end());
+  return all;
+}
+
 // The runs of one (env, method, start view).
 struct Group {
   std::string method, view, label;
@@ -108,10 +115,7 @@ Row return_ratio(const std::string& claim, const Group& subject, const Group& re
   row.env_steps = std::min(subject.steps(), reference.steps());
   const GroupStatistic ratio = [](const std::vector<std::vector<double>>& pooled) { return mean(pooled[0]) / mean(pooled[1]); };
   std::vector<Seeds> groups = {subject.returns(), reference.returns()};
-  std::vector<std::vector<double>> pooled(2);
-  for (int g = 0; g < 2; ++g)
-    for (const auto& s : groups[g]) pooled[g].insert(pooled[g].end(), s.begin(), s.end());
-  row.value = ratio(pooled);
+  row.value = ratio({flatten(groups[0]), flatten(groups[1])});
   add_interval(row, groups, ratio);
   if (subject.steps() != reference.steps())
     row.note += "; env steps differ: " + std::to_string(subject.steps()) + " against " + std::to_string(reference.steps());
@@ -128,9 +132,7 @@ Row camera_ratio(const Group& subject) {
   row.env_steps = subject.steps();
   const GroupStatistic stat = [](const std::vector<std::vector<double>>& pooled) { return mean(pooled[0]); };
   const Seeds ratios = subject.camera_ratios();  // one value per seed
-  std::vector<double> all;
-  for (const auto& s : ratios) all.push_back(s[0]);
-  row.value = stat({all});
+  row.value = stat({flatten(ratios)});
   add_interval(row, {ratios}, stat);
   return row;
 }
@@ -156,9 +158,7 @@ Row versus_published(const Group& subject, const std::map<std::pair<std::string,
   }
   const GroupStatistic ratio = [published](const std::vector<std::vector<double>>& pooled) { return mean(pooled[0]) / published; };
   const Seeds returns = subject.returns();
-  std::vector<double> all;
-  for (const auto& s : returns) all.insert(all.end(), s.begin(), s.end());
-  row.value = ratio({all});
+  row.value = ratio({flatten(returns)});
   add_interval(row, {returns}, ratio);
   row.note += "; published mean " + f4(published) + " interpolated at " + std::to_string(row.env_steps);
   return row;
