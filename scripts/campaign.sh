@@ -2,7 +2,8 @@
 # The campaign of issue 18: the paper's comparison at 300k env steps, three seeds, as `matrix`
 # blocks under runs/main (what `sensorbench report --name main` reads), in this order, each block
 # first for seed 0, then for seeds 1-2:
-#   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1)
+#   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1; vmail from Expert
+#      and Hard first)
 #   b. cheetah from Hard (d5a60e-20): vmail-as, dadac-as, tpil, disentangail, bc (main figure)
 #   c. walker: a. again;  d. walker: b. again
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
@@ -187,6 +188,9 @@ extras() {
 
 hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
 for seeds in 1 3; do
+  # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it
+  # (the <= 0.35 claim); then the rest of Table 1.
+  block cheetah vmail "d3a90e-45,$hard" "$seeds"
   block cheetah sensor,vmail consistency "$seeds"
   if [[ $seeds == 1 ]]; then extras; fi
 done
