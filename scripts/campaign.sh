@@ -94,6 +94,22 @@ ship() {
   progress >/dev/null
 }
 
+# A fresh checkout has no runs/ (session 17 began on a new machine and lost two cells at ~95k):
+# finished cells come back from what was shipped (small files and policy), so matrix skips them
+# and the report sees them. Only finished cells survive a lost machine; the rest start over.
+restore() {
+  local s d run
+  for s in results/runs/main/*/*/*/seed*/status.json; do
+    [[ -f $s ]] || continue
+    d=$(dirname "$s"); run=runs/${d#results/runs/}
+    [[ -f $run/status.json ]] && continue
+    mkdir -p "$(dirname "$run")" && rm -rf "$run.tmp" && cp -r "$d" "$run.tmp"
+    [[ -f results/main/policies/${d#results/runs/main/}/policy.pt ]] && cp "results/main/policies/${d#results/runs/main/}/policy.pt" "$run.tmp/"
+    mv "$run.tmp" "$run"
+    echo "campaign: restored finished $run from results/" >&2
+  done
+}
+
 # The report of every finished cell so far (fallback: the binary given, i.e. the campaign's pin).
 report_main() {
   local with=${1:-}
@@ -104,7 +120,7 @@ report_main() {
 }
 
 [[ ${1:-} == --progress ]] && { progress; exit 0; }
-[[ ${1:-} == --report ]] && { ship; report_main; exit 0; }
+[[ ${1:-} == --report ]] && { restore; ship; report_main; exit 0; }
 commit=${1:-}; [[ -n $commit && $commit != -* ]] || usage
 shift
 # Every 2,000 env steps (two episodes, about a minute of a cell; a checkpoint costs 0.3 s): a
@@ -131,6 +147,7 @@ if [[ ! -x $bin ]]; then
   nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
   mkdir -p /work/bin && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
+restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 
 # One block: matrix over envs x methods x views, seeds 0..N-1 (finished cells are skipped).

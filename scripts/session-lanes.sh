@@ -7,10 +7,12 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 16):
-#   issue 18: the campaign (scripts/campaign.sh 45375a6 --lanes 2; cells niced 15; started in
-#                    session 15 with 46decdc, whose training code is 45375a6's but for the
-#                    resume check that lets the campaign checkpoint every 2,000 env steps)
+# In flight (after session 17):
+#   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15). Session 17
+#                    began on a fresh machine (no runs/, build/ or /work/bin/): the campaign
+#                    restores its finished cells from results/ and rebuilds its pin in
+#                    /work/pin/ae41b3d (about 8 minutes on 2 cores). ae41b3d's training code
+#                    is 45375a6's but for agent.disc_input (off by default).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
@@ -20,7 +22,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=(
-  "campaign|nice -n 10 scripts/campaign.sh 45375a6 --lanes 2"
+  "campaign|nice -n 10 scripts/campaign.sh ae41b3d --lanes 2"
 )
 mkdir -p /tmp/lanes
 for j in "${jobs[@]}"; do
