@@ -9,7 +9,8 @@
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
 #      `robustness` evaluations from the four hard views
 # Block e and the two items below run once cheetah's Table 1 has its first seed (about 10
-# core-hours together, so they come early rather than after the 300k cells of every seed):
+# core-hours together, so they come early rather than after the 300k cells of every seed; the
+# mi sweeps already after V-MAIL from Expert and Hard):
 #   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
 #      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
 #      cells; results/tune/ gets tune.csv, tune.png and best.txt
@@ -175,25 +176,38 @@ tune_and_ship() {
   tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
 }
 
-# Items 3 and 6 (resumable too: tune reuses finished trials and resumes the one in flight, mi
-# reuses its finished DisentanGAIL runs).
-extras() {
+# Item 6: the a and e sweeps on both envs, two at a time (about 0.4 core-hours each; resumable:
+# mi reuses its finished DisentanGAIL runs; a sweep whose CSV is in results/mi is skipped), their
+# runs' small files shipped to results/runs/mi.
+mi_sweeps() {
   if ((plan)); then
-    echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
-    for v in a e; do echo "(extras) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
-    block cheetah sensor,vmail-as d1a120e-30 1
+    for v in a e; do echo "(mi) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
     return
   fi
-  echo "campaign: $(date -u +%FT%TZ) extras: mi a/e sweeps, then tune beside the robustness cells" >&2
+  echo "campaign: $(date -u +%FT%TZ) mi a/e sweeps" >&2
   local v env pid pids
   for v in a e; do
     pids=()
     for env in cheetah walker; do
+      [[ -f results/mi/mi-$env-$v.csv ]] && continue  # shipped by an earlier session
       nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --runs runs --out results/mi --threads 1 --quiet &
       pids+=($!)
     done
     for pid in "${pids[@]}"; do wait "$pid" || echo "campaign: an mi --vary $v sweep failed" >&2; done
   done
+  for s in runs/mi/*/*/*/seed*/status.json; do [[ -f $s ]] && scripts/ship-runs.sh "$(dirname "$s")" >/dev/null; done
+}
+
+# Items 2 and 3: tune beside block e's cells, then block e's evaluations (tune reuses finished
+# trials and resumes the one in flight).
+extras() {
+  if ((plan)); then
+    echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
+    block cheetah sensor,vmail-as d1a120e-30 1
+    return
+  fi
+  echo "campaign: $(date -u +%FT%TZ) extras: tune beside the robustness cells" >&2
+  local m
   tune_and_ship &
   lanes=$((lanes > 1 ? lanes - 1 : 1)) block cheetah sensor,vmail-as d1a120e-30 1
   for m in sensor vmail-as; do  # block e's evaluations from the four hard views
@@ -208,6 +222,9 @@ for seeds in 1 3; do
   # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it
   # (the <= 0.35 claim); then the rest of Table 1.
   block cheetah vmail "d3a90e-45,$hard" "$seeds"
+  # The mi sweeps (1.5 core-hours, each done within a session) before the next 2-core-hour cells:
+  # on a machine that does not outlive the session only finished work survives.
+  if [[ $seeds == 1 ]]; then mi_sweeps; fi
   block cheetah sensor,vmail consistency "$seeds"
   if [[ $seeds == 1 ]]; then extras; fi
 done
