@@ -7,6 +7,7 @@
 #include <string>
 
 #include "benchmarks/harness/config.hpp"
+#include "benchmarks/harness/stats.hpp"
 #include "benchmarks/report/calibration.hpp"
 #include "benchmarks/report/statistics.hpp"
 #include "sim/viewpoint.hpp"
@@ -19,13 +20,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 using Seeds = std::vector<std::vector<double>>;  // one entry per seed: its values
-
-double mean(const std::vector<double>& v) {
-  if (v.empty()) return kNaN;
-  double s = 0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
 
 // Every seed's values in one list.
 std::vector<double> flatten(const Seeds& seeds) {

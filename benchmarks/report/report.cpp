@@ -22,6 +22,7 @@
 #include "benchmarks/report/statistics.hpp"
 #include "benchmarks/report/report_extra.hpp"
 #include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/harness/stats.hpp"
 #include "sim/viewpoint.hpp"
 
 namespace sb::bench {
@@ -101,14 +102,6 @@ std::map<long, std::vector<double>> read_episode_returns(const fs::path& file) {
   return out;
 }
 
-double mean_of(const std::vector<double>& v) {
-  double s = 0;
-  int n = 0;
-  for (double x : v)
-    if (!std::isnan(x)) s += x, ++n;
-  return n ? s / n : kNaN;
-}
-
 // Groups runs by (env, method, view), keeping the sorted order.
 std::vector<std::vector<const RunRecord*>> groups_of(const std::vector<RunRecord>& runs) {
   std::vector<std::vector<const RunRecord*>> groups;
@@ -139,12 +132,8 @@ double median_view_error(const fs::path& run_dir, long step) {
     if (rows[i].size() >= 6 && std::stol(rows[i][0]) == step)
       by_episode[rows[i][1]].push_back(sim::viewpoint_error({num(rows[i][3]), num(rows[i][4]), num(rows[i][5])}));
   std::vector<double> medians;
-  for (auto& [episode, errors] : by_episode) {
-    std::sort(errors.begin(), errors.end());
-    const std::size_t n = errors.size();
-    medians.push_back(n % 2 ? errors[n / 2] : 0.5 * (errors[n / 2 - 1] + errors[n / 2]));
-  }
-  return mean_of(medians);
+  for (const auto& [episode, errors] : by_episode) medians.push_back(median(errors));
+  return mean_skipping_nan(medians);
 }
 
 // The last evaluation of each seed, pooled.
@@ -162,10 +151,10 @@ Final final_of(const std::vector<const RunRecord*>& group) {
     es.push_back(x.view_error_start), ef.push_back(x.view_error_final), d.push_back(x.camera_d), a.push_back(x.camera_a), e.push_back(x.camera_e);
     em.push_back(median_view_error(r->dir, x.env_step));
   }
-  f.err_median = mean_of(em);
+  f.err_median = mean_skipping_nan(em);
   f.ret = pool(last);
   f.iqm = iqm_interval(episodes);
-  f.err_start = mean_of(es), f.err_final = mean_of(ef), f.d = mean_of(d), f.a = mean_of(a), f.e = mean_of(e);
+  f.err_start = mean_skipping_nan(es), f.err_final = mean_skipping_nan(ef), f.d = mean_skipping_nan(d), f.a = mean_skipping_nan(a), f.e = mean_skipping_nan(e);
   return f;
 }
 
@@ -190,7 +179,7 @@ std::vector<CurvePoint> curve_of(const std::vector<const RunRecord*>& group) {
   for (const auto& [step, evals] : at) {
     std::vector<double> ef;
     for (const auto& x : evals) ef.push_back(x.view_error_final);
-    out.push_back({step, static_cast<int>(evals.size()), pool(evals), mean_of(ef), iqm_interval(episodes[step])});
+    out.push_back({step, static_cast<int>(evals.size()), pool(evals), mean_skipping_nan(ef), iqm_interval(episodes[step])});
   }
   return out;
 }

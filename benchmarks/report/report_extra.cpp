@@ -17,6 +17,7 @@
 #include "benchmarks/report/plot.hpp"
 #include "benchmarks/report/report.hpp"
 #include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/harness/stats.hpp"
 
 namespace sb::bench {
 
@@ -60,12 +61,6 @@ std::string join_row(const std::vector<std::string>& fields) {
   std::string s;
   for (std::size_t i = 0; i < fields.size(); ++i) s += (i ? "," : "") + fields[i];
   return s + "\n";
-}
-
-double mean(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x;
-  return v.empty() ? NAN : s / static_cast<double>(v.size());
 }
 
 
