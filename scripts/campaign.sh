@@ -97,10 +97,11 @@ ship() {
 
 # A fresh checkout has no runs/ (session 17 began on a new machine and lost two cells at ~95k):
 # finished cells come back from what was shipped (small files and policy), so matrix skips them
-# and the report sees them. Only finished cells survive a lost machine; the rest start over.
+# and the report sees them (mi's DisentanGAIL runs too, which mi then reuses, keeping the runs
+# it shipped as they were). Only finished runs survive a lost machine; the rest start over.
 restore() {
   local s d run
-  for s in results/runs/main/*/*/*/seed*/status.json; do
+  for s in results/runs/main/*/*/*/seed*/status.json results/runs/mi/*/*/*/seed*/status.json; do
     [[ -f $s ]] || continue
     d=$(dirname "$s"); run=runs/${d#results/runs/}
     [[ -f $run/status.json ]] && continue
