@@ -12,7 +12,9 @@
 #                    began on a fresh machine (no runs/, build/ or /work/bin/): the campaign
 #                    restores its finished cells from results/ and rebuilds its pin in
 #                    /work/pin/ae41b3d (about 8 minutes on 2 cores). ae41b3d's training code
-#                    is 45375a6's but for agent.disc_input (off by default).
+#                    is 45375a6's but for agent.disc_input (off by default). At session 17's
+#                    end: cheetah vmail from Expert and Hard and the mi a/e sweeps done; sensor
+#                    from Medium and Hard started again at 08:45 UTC.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
