@@ -100,13 +100,14 @@ ship() {
 # and the report sees them (mi's DisentanGAIL runs too, which mi then reuses, keeping the runs
 # it shipped as they were). Only finished runs survive a lost machine; the rest start over.
 restore() {
-  local s d run
+  local s d run policy
   for s in results/runs/main/*/*/*/seed*/status.json results/runs/mi/*/*/*/seed*/status.json; do
     [[ -f $s ]] || continue
     d=$(dirname "$s"); run=runs/${d#results/runs/}
     [[ -f $run/status.json ]] && continue
+    policy=results/main/policies/${d#results/runs/main/}/policy.pt  # main cells only
     mkdir -p "$(dirname "$run")" && rm -rf "$run.tmp" && cp -r "$d" "$run.tmp"
-    [[ -f results/main/policies/${d#results/runs/main/}/policy.pt ]] && cp "results/main/policies/${d#results/runs/main/}/policy.pt" "$run.tmp/"
+    [[ -f $policy ]] && cp "$policy" "$run.tmp/"
     mv "$run.tmp" "$run"
     echo "campaign: restored finished $run from results/" >&2
   done
