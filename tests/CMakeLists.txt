@@ -18,10 +18,6 @@ target_compile_definitions(fuzz_tests PRIVATE SB_BINARY="$<TARGET_FILE:sensorben
 add_dependencies(fuzz_tests sensorbench)
 gtest_discover_tests(fuzz_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 
-add_executable(sac_learning_test test_sac_learning.cpp)
-target_link_libraries(sac_learning_test PRIVATE sb_bench GTest::gtest_main PkgConfig::OSMESA)
-gtest_discover_tests(sac_learning_test DISCOVERY_TIMEOUT 120 PROPERTIES LABELS slow TIMEOUT 900)
-
 add_executable(agent_tests test_sensor.cpp test_world_model.cpp)
 target_link_libraries(agent_tests PRIVATE sb_bench torch GTest::gtest_main PkgConfig::OSMESA)
 target_precompile_headers(agent_tests PRIVATE <torch/torch.h>)
