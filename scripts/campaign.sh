@@ -180,7 +180,7 @@ tune_and_ship() {
 
 # Item 6: the a and e sweeps on both envs, two at a time (about 0.4 core-hours each; resumable:
 # mi reuses its finished DisentanGAIL runs; a sweep whose CSV is in results/mi is skipped), their
-# runs' small files shipped to results/runs/mi.
+# runs' small files shipped to results/runs/mi (those not shipped yet).
 mi_sweeps() {
   if ((plan)); then
     for v in a e; do echo "(mi) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
@@ -197,7 +197,12 @@ mi_sweeps() {
     done
     for pid in "${pids[@]}"; do wait "$pid" || echo "campaign: an mi --vary $v sweep failed" >&2; done
   done
-  for s in runs/mi/*/*/*/seed*/status.json; do [[ -f $s ]] && scripts/ship-runs.sh "$(dirname "$s")" >/dev/null; done
+  # Ship only what results/ lacks: a run shipped before (e.g. the expert view's, trained again
+  # on a new machine with the same returns) keeps the files it was shipped with.
+  for s in runs/mi/*/*/*/seed*/status.json; do
+    [[ -f $s && ! -f results/${s#runs/} ]] && scripts/ship-runs.sh "$(dirname "$s")" >/dev/null
+  done
+  return 0
 }
 
 # Items 2 and 3: tune beside block e's cells, then block e's evaluations (tune reuses finished
