@@ -7,14 +7,14 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 17):
-#   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15). Session 17
-#                    began on a fresh machine (no runs/, build/ or /work/bin/): the campaign
+# In flight (after session 18):
+#   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15). On a fresh
+#                    machine (no runs/, build/ or /work/bin/, as in session 17) the campaign
 #                    restores its finished cells from results/ and rebuilds its pin in
 #                    /work/pin/ae41b3d (about 8 minutes on 2 cores). ae41b3d's training code
-#                    is 45375a6's but for agent.disc_input (off by default). At session 17's
-#                    end: cheetah vmail from Expert and Hard and the mi a/e sweeps done; sensor
-#                    from Medium and Hard started again at 08:45 UTC.
+#                    is 45375a6's but for agent.disc_input (off by default). At session 18's
+#                    end: cheetah seed 0 sensor from all four views and vmail from Expert and
+#                    Hard done; vmail from Easy and Medium in flight (started about 11:38 UTC).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
