@@ -200,7 +200,7 @@ mi_sweeps() {
   # Ship only what results/ lacks: a run shipped before (e.g. the expert view's, trained again
   # on a new machine with the same returns) keeps the files it was shipped with.
   for s in runs/mi/*/*/*/seed*/status.json; do
-    [[ -f $s && ! -f results/${s#runs/} ]] && scripts/ship-runs.sh "$(dirname "$s")" >/dev/null
+    [[ -f $s && ! -f results/$s ]] && scripts/ship-runs.sh "$(dirname "$s")" >/dev/null
   done
   return 0
 }
