@@ -18,7 +18,8 @@ OMP_NUM_THREADS=1 "$bin" train --method sac-state --env walker --view d3a90e-45 
 awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "return_mean") c = i }
   NR == 2 { untrained = $c } NR == 4 { trained = $c }
   END {
-    if (!c || NR != 4) { print "check-sac-learns: eval.csv has " NR - 1 " rows, not 3"; exit 1 }
+    if (!c) { print "check-sac-learns: eval.csv has no return_mean column"; exit 1 }
+    if (NR != 4) { print "check-sac-learns: eval.csv has " NR - 1 " rows, not 3"; exit 1 }
     floor = untrained > 36 ? untrained : 36
     printf "check-sac-learns: walker return %.1f untrained, %.1f at 50k env steps\n", untrained, trained
     if (trained > 80 && trained > 2 * floor) { print "check-sac-learns: learns"; exit 0 }
