@@ -31,3 +31,6 @@ if(SB_BASELINE_TESTS)
   target_precompile_headers(baseline_tests PRIVATE <torch/torch.h>)
   gtest_discover_tests(baseline_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endif()
+
+# The campaign script's restore and ship steps on a made-up tree (no binary, about 2 s).
+add_test(NAME CampaignScript.RestoresAndShipsFinishedCells COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign_script_test.sh)

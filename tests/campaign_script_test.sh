@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# scripts/campaign.sh --report on a made-up tree: what a new machine's campaign does first.
+# Checks the parts that were only ever tested by hand (and once shipped over results/ by mistake):
+#   - restore: a finished shipped cell comes back to runs/ with its policy; a cell that runs/
+#     already has (unfinished, with its checkpoint) is left alone; shipped mi runs come back too;
+#   - ship: a finished cell of runs/ reaches results/runs/main (camera.csv cut to its last
+#     evaluation) and results/main/policies; an unfinished one does not; a shipped policy is
+#     never overwritten;
+#   - the report runs with build/sensorbench and the progress table lists every cell.
+# Exit 0 when all hold, 1 with the first failed check named.
+set -euo pipefail
+src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+t=$(mktemp -d)
+trap 'rm -rf "$t"' EXIT
+fail() { echo "campaign_script_test: $*" >&2; exit 1; }
+
+mkdir -p "$t/scripts" "$t/build"
+cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$t/scripts/"
+git -C "$t" init -q && git -C "$t" -c user.email=t@t -c user.name=t commit -q --allow-empty -m t
+# The report stands in for the real one: it records its arguments.
+printf '#!/usr/bin/env bash\necho "$@" >"%s/report.args"\n' "$t" >"$t/build/sensorbench"
+chmod +x "$t/build/sensorbench"
+
+cell() {  # DIR STATE STEPS: a run directory's small files
+  mkdir -p "$1"
+  printf '{"state": "%s", "env_steps": %s, "cpu_s": 3600}\n' "$2" "$3" >"$1/status.json"
+  printf 'env_step,wall_s,return_mean\n%s,10,1.5\n' "$3" >"$1/eval.csv"
+  echo '{}' >"$1/config.json"
+  printf 'env_step,episode,t,d,a,e\n1000,0,0,3,90,-45\n%s,0,0,3,90,-45\n' "$3" >"$1/camera.csv"
+}
+cd "$t"
+# Shipped earlier: a finished cell with its policy, and a finished mi run.
+cell results/runs/main/cheetah/sensor/d3a90e-45/seed0 finished 300000
+mkdir -p results/main/policies/cheetah/sensor/d3a90e-45/seed0
+echo shipped-policy >results/main/policies/cheetah/sensor/d3a90e-45/seed0/policy.pt
+cell results/runs/mi/cheetah/disentangail/d1a90e-45/seed0 finished 10000
+# Shipped and also live in runs/ (unfinished there, with a checkpoint): runs/ must win.
+cell results/runs/main/cheetah/vmail/d3a90e-45/seed0 finished 300000
+cell runs/main/cheetah/vmail/d3a90e-45/seed0 running 42000
+mkdir -p runs/main/cheetah/vmail/d3a90e-45/seed0/checkpoints && echo ckpt >runs/main/cheetah/vmail/d3a90e-45/seed0/checkpoints/latest
+# Live only: one finished cell (to ship, policy included) and one unfinished (to leave).
+cell runs/main/cheetah/sensor/d5a60e-20/seed0 finished 300000
+echo new-policy >runs/main/cheetah/sensor/d5a60e-20/seed0/policy.pt
+cell runs/main/cheetah/vmail/d5a60e-20/seed0 running 98000
+
+scripts/campaign.sh --report >"$t/out.log" 2>&1 || { cat "$t/out.log" >&2; fail "--report exited non-zero"; }
+
+r=runs/main/cheetah/sensor/d3a90e-45/seed0
+[[ -f $r/status.json && -f $r/eval.csv ]] || fail "the shipped finished cell was not restored to $r"
+[[ $(cat "$r/policy.pt" 2>/dev/null) == shipped-policy ]] || fail "the restored cell lacks its shipped policy.pt"
+[[ -f runs/mi/cheetah/disentangail/d1a90e-45/seed0/status.json ]] || fail "the shipped mi run was not restored"
+r=runs/main/cheetah/vmail/d3a90e-45/seed0
+grep -q '"running"' "$r/status.json" || fail "restore overwrote the live run $r"
+[[ -f $r/checkpoints/latest ]] || fail "restore removed the live run's checkpoint"
+left=$(find . -name '*.tmp*' | head -n 1)
+[[ -z $left ]] || fail "a temporary copy was left behind: $left"
+d=results/runs/main/cheetah/sensor/d5a60e-20/seed0
+[[ -f $d/status.json && -f $d/eval.csv && -f $d/config.json ]] || fail "the finished live cell was not shipped to $d"
+[[ ! -e $d/policy.pt ]] || fail "ship-runs copied policy.pt into results/runs (it belongs in results/main/policies)"
+[[ $(wc -l <"$d/camera.csv") -eq 2 ]] || fail "the shipped camera.csv was not cut to its last evaluation"
+[[ $(cat results/main/policies/cheetah/sensor/d5a60e-20/seed0/policy.pt 2>/dev/null) == new-policy ]] || fail "the finished cell's policy was not shipped"
+[[ $(cat results/main/policies/cheetah/sensor/d3a90e-45/seed0/policy.pt) == shipped-policy ]] || fail "a shipped policy was overwritten"
+[[ ! -e results/runs/main/cheetah/vmail/d5a60e-20 ]] || fail "an unfinished cell was shipped"
+grep -q '"finished"' results/runs/main/cheetah/vmail/d3a90e-45/seed0/status.json || fail "shipping a live unfinished run replaced its shipped finished copy"
+[[ $(cat report.args 2>/dev/null) == "report --name main --runs runs --out results/main" ]] || fail "the report did not run as expected (args: $(cat report.args 2>/dev/null))"
+p=results/main/progress.md
+for c in "cheetah sensor d3a90e-45 | 1 (seed0)" "cheetah sensor d5a60e-20 | 1 (seed0)" "cheetah vmail d5a60e-20 | 0 (-) | seed0: 98000" "cheetah vmail d3a90e-45 | 0 (-) | seed0: 42000"; do
+  grep -qF "| $c" "$p" || fail "progress.md lacks the row '$c'"
+done
+echo "campaign_script_test: all checks hold"
