@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 
@@ -43,8 +44,18 @@ ScopedTorchSeed::~ScopedTorchSeed() {
   gen.set_state(*std::static_pointer_cast<at::Tensor>(saved_));
 }
 
+// The vector width of ATen's elementwise kernels, as ATEN_CPU_CAPABILITY asks for it (main()
+// opts into avx512 where the CPU has it; unset, LibTorch 1.13 picks avx2): results differ from
+// an avx2 run in the last bits, so a run records which it used. (LibTorch does not export its
+// own get_cpu_capability.)
+std::string aten_cpu_kernels() {
+  const char* v = std::getenv("ATEN_CPU_CAPABILITY");
+  return v && *v ? v : "default";
+}
+
 nlohmann::json library_versions() {
   return {{"torch", TORCH_VERSION},
+          {"aten_cpu_kernels", aten_cpu_kernels()},
           {"mkldnn_enabled", at::globalContext().userEnabledMkldnn()},
           {"threads", torch::get_num_threads()},
           {"bullet", BT_BULLET_VERSION}};

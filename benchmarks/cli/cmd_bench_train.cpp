@@ -143,8 +143,9 @@ void run_bench_train(const BenchTrainOptions& o) {
   const double peak = bf16 ? peak_bf16 : peak_fp32;
   const agents::Scalars flops = learner->update_flops();
   const auto& agent = config["agent"];
-  std::printf("%s on %s, preset %s, %d thread(s): %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
-              o.env.c_str(), o.preset.c_str(), o.threads, median(totals), o.iters, o.warmup);
+  const std::string kernels = agents::library_versions()["aten_cpu_kernels"];
+  std::printf("%s on %s, preset %s, %d thread(s), %s kernels: %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
+              o.env.c_str(), o.preset.c_str(), o.threads, kernels.c_str(), median(totals), o.iters, o.warmup);
   for (const auto& [k, v] : parts) {
     const auto f = flops.find(k.substr(0, k.size() - 3) + "_flops");
     if (f == flops.end()) std::printf("  %-18s %10.1f ms\n", k.c_str(), median(v));
@@ -164,6 +165,7 @@ void run_bench_train(const BenchTrainOptions& o) {
                         {"iters", o.iters},   {"ms_per_iteration", median(totals)}, {"iteration_runs_ms", totals}};
     for (const auto& [k, v] : parts) j[k] = median(v);
     j["act_ms"] = median(act_ms);
+    j["aten_cpu_kernels"] = kernels;
     j["peak_gflops"] = peak;
     j["peak_dtype"] = bf16 ? "bf16" : "fp32";
     j["peak_gflops_fp32"] = peak_fp32;

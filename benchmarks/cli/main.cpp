@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
@@ -16,7 +17,23 @@ const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
 #include "benchmarks/cli/commands.hpp"
 #include "benchmarks/harness/version.hpp"
 
+namespace {
+// LibTorch 1.13 runs its elementwise kernels (ELU, exp, adds, casts) at AVX2 unless
+// ATEN_CPU_CAPABILITY=avx512 opts in, and it does not check the CPU when told so. On a CPU with
+// AVX-512 the wider kernels make a `small` SENSOR iteration about 8% faster (results/perf,
+// avx512-vs-avx2 rows). Set before the first ATen op; a value the user set is kept.
+void prefer_avx512_kernels() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+      __builtin_cpu_supports("avx512dq"))
+    setenv("ATEN_CPU_CAPABILITY", "avx512", /*overwrite=*/0);
+#endif
+}
+}  // namespace
+
 int main(int argc, char** argv) {
+  prefer_avx512_kernels();
   // A file-size limit (ulimit -f) must fail the write that crosses it (EFBIG, then a one-line
   // error and an intact previous checkpoint), not kill the process.
   std::signal(SIGXFSZ, SIG_IGN);
