@@ -49,7 +49,9 @@ std::pair<torch::Tensor, torch::Tensor> mine_loss(StatisticsNet& t, const MiSamp
 // The MI between paired observations, estimated by MINE with a small conv statistics network on
 // the channel-concatenated pair, trained on 80% of the pairs and scored on the other 20%.
 struct PairedMiOptions {
-  int steps = 1000, batch = 64;
+  // 4,000 steps: at 1,000 the cheetah estimate of identical images fell below that of a shifted
+  // view (results/mi/steps1000/), which an MI cannot do; at 4,000 it is the largest again.
+  int steps = 4000, batch = 64;
   double lr = 1e-4, ema_decay = 0.99;
   int eval_permutations = 8;  // marginal draws averaged in the held-out score
   std::uint64_t seed = 0;
