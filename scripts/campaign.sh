@@ -183,7 +183,7 @@ tune_and_ship() {
 # runs' small files shipped to results/runs/mi (those not shipped yet).
 mi_sweeps() {
   if ((plan)); then
-    for v in a e; do echo "(mi) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --runs runs --out results/mi --threads 1"; done
+    for v in a e; do echo "(mi) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --mine-steps 4000 --runs runs --out results/mi --threads 1"; done
     return
   fi
   echo "campaign: $(date -u +%FT%TZ) mi a/e sweeps" >&2
@@ -192,7 +192,7 @@ mi_sweeps() {
     pids=()
     for env in cheetah walker; do
       [[ -f results/mi/mi-$env-$v.csv ]] && continue  # shipped by an earlier session
-      nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --runs runs --out results/mi --threads 1 --quiet &
+      nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --mine-steps 4000 --runs runs --out results/mi --threads 1 --quiet &
       pids+=($!)
     done
     for pid in "${pids[@]}"; do wait "$pid" || echo "campaign: an mi --vary $v sweep failed" >&2; done
