@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <nlohmann/json.hpp>
 
 namespace sb::agents {
@@ -47,6 +48,8 @@ class ScopedTorchSeed {
 };
 // {"torch": "1.13.0", "blas": ..., "mkldnn": true, ...} for config.json.
 nlohmann::json library_versions();
+// ATEN_CPU_CAPABILITY as this process runs with it ("default" when unset: AVX2 in LibTorch 1.13).
+std::string aten_cpu_kernels();
 
 // Achieved GFLOP/s of an n x n x n matrix product on the current threads, in fp32 or bf16
 // (`bf16`): the best of `reps` timed products after one warm-up. The roof a phase's own

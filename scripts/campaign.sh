@@ -14,7 +14,7 @@
 #   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
 #      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
 #      cells; results/tune/ gets tune.csv, tune.png and best.txt
-#   item 6: `mi --vary a` and `--vary e` on both envs (d was run in sessions 9-10), two at a time
+#   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell, --lanes cells at once, niced so builds and tests keep the machine usable.
@@ -178,25 +178,17 @@ tune_and_ship() {
   tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
 }
 
-# Item 6: the a and e sweeps on both envs, two at a time (about 0.4 core-hours each; resumable:
-# mi reuses its finished DisentanGAIL runs; a sweep whose CSV is in results/mi is skipped), their
-# runs' small files shipped to results/runs/mi (those not shipped yet).
+# Item 6: the mi sweeps (d, a and e on both envs; scripts/mi-sweeps.sh, two at a time, about
+# 0.3 core-hours each; resumable: mi reuses its finished DisentanGAIL runs and a sweep whose CSV
+# is in results/mi is skipped), their runs' small files shipped to results/runs/mi (those not
+# shipped yet).
 mi_sweeps() {
   if ((plan)); then
-    for v in a e; do echo "(mi) $bin mi --env cheetah|walker --vary $v --train-steps 10000 --mine-steps 4000 --runs runs --out results/mi --threads 1"; done
+    echo "(mi) scripts/mi-sweeps.sh $bin 4000 results/mi"
     return
   fi
-  echo "campaign: $(date -u +%FT%TZ) mi a/e sweeps" >&2
-  local v env pid pids
-  for v in a e; do
-    pids=()
-    for env in cheetah walker; do
-      [[ -f results/mi/mi-$env-$v.csv ]] && continue  # shipped by an earlier session
-      nice -n 5 "$bin" mi --env "$env" --vary "$v" --train-steps 10000 --mine-steps 4000 --runs runs --out results/mi --threads 1 --quiet &
-      pids+=($!)
-    done
-    for pid in "${pids[@]}"; do wait "$pid" || echo "campaign: an mi --vary $v sweep failed" >&2; done
-  done
+  echo "campaign: $(date -u +%FT%TZ) mi sweeps" >&2
+  scripts/mi-sweeps.sh "$bin" 4000 results/mi || echo "campaign: the mi sweeps failed" >&2
   # Ship only what results/ lacks: a run shipped before (e.g. the expert view's, trained again
   # on a new machine with the same returns) keeps the files it was shipped with.
   for s in runs/mi/*/*/*/seed*/status.json; do

@@ -42,6 +42,12 @@ mkdir -p runs/main/cheetah/vmail/d3a90e-45/seed0/checkpoints && echo ckpt >runs/
 cell runs/main/cheetah/sensor/d5a60e-20/seed0 finished 300000
 echo new-policy >runs/main/cheetah/sensor/d5a60e-20/seed0/policy.pt
 cell runs/main/cheetah/vmail/d5a60e-20/seed0 running 98000
+# Shipped, then run again to the end in runs/ with another policy: the shipped policy stays.
+cell results/runs/main/cheetah/bc/d5a60e-20/seed0 finished 300000
+mkdir -p results/main/policies/cheetah/bc/d5a60e-20/seed0
+echo shipped-bc-policy >results/main/policies/cheetah/bc/d5a60e-20/seed0/policy.pt
+cell runs/main/cheetah/bc/d5a60e-20/seed0 finished 300000
+echo rerun-bc-policy >runs/main/cheetah/bc/d5a60e-20/seed0/policy.pt
 
 scripts/campaign.sh --report >"$t/out.log" 2>&1 || { cat "$t/out.log" >&2; fail "--report exited non-zero"; }
 
@@ -60,6 +66,7 @@ d=results/runs/main/cheetah/sensor/d5a60e-20/seed0
 [[ $(wc -l <"$d/camera.csv") -eq 2 ]] || fail "the shipped camera.csv was not cut to its last evaluation"
 [[ $(cat results/main/policies/cheetah/sensor/d5a60e-20/seed0/policy.pt 2>/dev/null) == new-policy ]] || fail "the finished cell's policy was not shipped"
 [[ $(cat results/main/policies/cheetah/sensor/d3a90e-45/seed0/policy.pt) == shipped-policy ]] || fail "a shipped policy was overwritten"
+[[ $(cat results/main/policies/cheetah/bc/d5a60e-20/seed0/policy.pt) == shipped-bc-policy ]] || fail "a shipped policy was overwritten"
 [[ ! -e results/runs/main/cheetah/vmail/d5a60e-20 ]] || fail "an unfinished cell was shipped"
 grep -q '"finished"' results/runs/main/cheetah/vmail/d3a90e-45/seed0/status.json || fail "shipping a live unfinished run replaced its shipped finished copy"
 [[ $(cat report.args 2>/dev/null) == "report --name main --runs runs --out results/main" ]] || fail "the report did not run as expected (args: $(cat report.args 2>/dev/null))"

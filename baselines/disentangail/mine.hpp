@@ -49,8 +49,9 @@ std::pair<torch::Tensor, torch::Tensor> mine_loss(StatisticsNet& t, const MiSamp
 // The MI between paired observations, estimated by MINE with a small conv statistics network on
 // the channel-concatenated pair, trained on 80% of the pairs and scored on the other 20%.
 struct PairedMiOptions {
-  // 4,000 steps: at 1,000 the cheetah estimate of identical images fell below that of a shifted
-  // view (results/mi/steps1000/), which an MI cannot do; at 4,000 it is the largest again.
+  // 4,000 steps (also `sensorbench mi`'s default): at 1,000 the cheetah estimate of identical
+  // images fell below that of a shifted view (results/mi/steps1000/), which an MI cannot do; at
+  // 4,000 it is cheetah's largest again (on walker two neighbours tie with it: results/README).
   int steps = 4000, batch = 64;
   double lr = 1e-4, ema_decay = 0.99;
   int eval_permutations = 8;  // marginal draws averaged in the held-out score

@@ -143,7 +143,7 @@ void run_bench_train(const BenchTrainOptions& o) {
   const double peak = bf16 ? peak_bf16 : peak_fp32;
   const agents::Scalars flops = learner->update_flops();
   const auto& agent = config["agent"];
-  const std::string kernels = agents::library_versions()["aten_cpu_kernels"];
+  const std::string kernels = agents::aten_cpu_kernels();
   std::printf("%s on %s, preset %s, %d thread(s), %s kernels: %.1f ms per training iteration (median of %d after %d warm-up)\n", o.method.c_str(),
               o.env.c_str(), o.preset.c_str(), o.threads, kernels.c_str(), median(totals), o.iters, o.warmup);
   for (const auto& [k, v] : parts) {

@@ -38,7 +38,7 @@ using json = nlohmann::json;
 struct MiOptions {
   std::string env = "cheetah", vary = "d", preset = "small", runs = "runs", out;
   std::vector<double> values;
-  int episodes = 10, stride = 5, mine_steps = 4000, batch = 64, threads = 1;
+  int episodes = 10, stride = 5, mine_steps = baselines::disentangail::PairedMiOptions{}.steps, batch = 64, threads = 1;
   long train_steps = 10000;
   std::uint64_t seed = 0;
   bool quiet = false;

@@ -20,8 +20,9 @@ const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
 namespace {
 // LibTorch 1.13 runs its elementwise kernels (ELU, exp, adds, casts) at AVX2 unless
 // ATEN_CPU_CAPABILITY=avx512 opts in, and it does not check the CPU when told so. On a CPU with
-// AVX-512 the wider kernels make a `small` SENSOR iteration about 8% faster (results/perf,
-// avx512-vs-avx2 rows). Set before the first ATen op; a value the user set is kept.
+// AVX-512 the wider kernels make a `small` SENSOR iteration 5-7% faster
+// (results/perf/issue14/pairs.csv, rows 6b1627d-avx512*). Set before the first ATen op; a value
+// the user set is kept.
 void prefer_avx512_kernels() {
 #if defined(__x86_64__) && defined(__GNUC__)
   __builtin_cpu_init();
