@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 
 #include "benchmarks/harness/usage_error.hpp"
@@ -123,6 +124,21 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
     EXPECT_EQ(final_rows[i].at(column(final_rows, "view_error_median")), final_rows[i].at(column(final_rows, "view_error_start"))) << i;
   const auto curve_rows = read_csv(runs / "report1" / "curves.csv");
   EXPECT_FALSE(curve_rows.back().at(column(curve_rows, "iqm_ci_high")).empty());
+  // The last third of training (env steps 266-400 of 400): its mean is the mean of curves.csv's
+  // points there (both seeds at every point, equal episodes), and it counts both seeds' evaluations.
+  for (std::size_t i = 1; i < final_rows.size(); ++i) {
+    const auto& f = final_rows[i];
+    EXPECT_EQ(f.at(column(final_rows, "late_from_step")), "266");
+    double sum = 0;
+    int points = 0;
+    for (std::size_t j = 1; j < curve_rows.size(); ++j) {
+      const auto& c = curve_rows[j];
+      if (c[0] == f[0] && c[1] == f[1] && c[2] == f[2] && std::stol(c[3]) >= 266) sum += std::stod(c.at(column(curve_rows, "return_mean"))), ++points;
+    }
+    ASSERT_GT(points, 0) << i;
+    EXPECT_EQ(f.at(column(final_rows, "late_evals")), std::to_string(2 * points)) << i;
+    EXPECT_NEAR(std::stod(f.at(column(final_rows, "late_return_mean"))), sum / points, 1e-3) << i;
+  }
   // summary.md: the same rows as markdown, rounded; identical across reruns.
   const std::string md = slurp(runs / "report1" / "summary.md");
   EXPECT_EQ(md, slurp(runs / "report2" / "summary.md"));
@@ -235,32 +251,38 @@ TEST(Report, GoalTableJudgesEachClaimWithItsInterval) {
   const fs::path dir = fresh_dir("goal");
   fs::create_directories(dir);
   std::ofstream(dir / "published.in") << "env,method,env_step,published_mean,seeds,source\ncheetah,dreamer,0,0,5,paper A\ncheetah,dreamer,200000,300,5,paper A\n";
-  auto run = [](const std::string& method, const std::string& view, std::vector<double> episodes, double err_start = 0, double err_final = 0) {
+  // Each run: an early evaluation (999, outside the last third: late_value leaves it out) and
+  // the final one (the episodes' mean); `mid` adds one at 70k, inside the last third.
+  auto run = [](const std::string& method, const std::string& view, std::vector<double> episodes, double err_start = 0, double err_final = 0,
+                double mid = -1) {
     RunRecord r{.env = "cheetah", .method = method, .view = view};
-    r.evals.push_back({100000, 0.0, 0.0, static_cast<int>(episodes.size()), err_start, err_final, 3, 90, -45});
+    const int n = static_cast<int>(episodes.size());
+    r.evals.push_back({10000, 999.0, 0.0, n, err_start, err_start, 3, 90, -45});
+    if (mid >= 0) r.evals.push_back({70000, mid, 0.0, n, err_start, err_final, 3, 90, -45});
+    r.evals.push_back({100000, std::accumulate(episodes.begin(), episodes.end(), 0.0) / n, 0.0, n, err_start, err_final, 3, 90, -45});
     r.final_episodes = episodes;
     return r;
   };
   const std::vector<RunRecord> runs = {run("vmail", "d3a90e-45", {100, 100}),       run("vmail", "d3a90e-45", {200, 200}),
-                                       run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.01), run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.05),
+                                       run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.01, 90), run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.05),
                                        run("sensor", "d4a80e-30", {60}, 0.3, 0.015),  run("vmail", "d4a80e-30", {30}),
                                        run("vmail", "d4a80e-30", {30}),               run("bc", "d5a60e-20", {1})};
   ASSERT_EQ(write_goal_report(runs, dir / "published.in", dir), 9);
   EXPECT_EQ(slurp(dir / "goal.csv"),
-            "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note\n"
+            "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note,late_value\n"
             "cheetah,sensor_return_ratio,sensor d3a80e-30 (Easy),vmail d3a90e-45 (Expert),>=,0.8500,2,2,100000,1.0000,0.7500,1.5000,1,0,"
-            "95% stratified bootstrap over the seeds\n"
-            "cheetah,sensor_return_ratio,sensor d4a80e-30 (Medium),vmail d3a90e-45 (Expert),>=,0.8500,1,2,100000,0.4000,,,0,,no interval: 1 seed in a group\n"
-            "cheetah,sensor_return_ratio,sensor d5a60e-20 (Hard),vmail d3a90e-45 (Expert),>=,0.8500,0,2,,,,,,,missing: sensor d5a60e-20 (Hard)\n"
+            "95% stratified bootstrap over the seeds,0.8667\n"
+            "cheetah,sensor_return_ratio,sensor d4a80e-30 (Medium),vmail d3a90e-45 (Expert),>=,0.8500,1,2,100000,0.4000,,,0,,no interval: 1 seed in a group,0.4000\n"
+            "cheetah,sensor_return_ratio,sensor d5a60e-20 (Hard),vmail d3a90e-45 (Expert),>=,0.8500,0,2,,,,,,,missing: sensor d5a60e-20 (Hard),\n"
             "cheetah,vmail_return_ratio,vmail d4a80e-30 (Medium),vmail d3a90e-45 (Expert),<=,0.3500,2,2,100000,0.2000,0.1500,0.3000,1,1,"
-            "95% stratified bootstrap over the seeds\n"
-            "cheetah,vmail_return_ratio,vmail d5a60e-20 (Hard),vmail d3a90e-45 (Expert),<=,0.3500,0,2,,,,,,,missing: vmail d5a60e-20 (Hard)\n"
+            "95% stratified bootstrap over the seeds,0.2000\n"
+            "cheetah,vmail_return_ratio,vmail d5a60e-20 (Hard),vmail d3a90e-45 (Expert),<=,0.3500,0,2,,,,,,,missing: vmail d5a60e-20 (Hard),\n"
             "cheetah,sensor_camera_error_ratio,sensor d3a80e-30 (Easy),its start error,<,0.1000,2,2,100000,0.1200,0.0400,0.2000,0,0,"
-            "95% stratified bootstrap over the seeds\n"
-            "cheetah,sensor_camera_error_ratio,sensor d4a80e-30 (Medium),its start error,<,0.1000,1,1,100000,0.0500,,,1,,no interval: 1 seed\n"
-            "cheetah,sensor_camera_error_ratio,sensor d5a60e-20 (Hard),its start error,<,0.1000,0,0,,,,,,,missing: sensor d5a60e-20 (Hard)\n"
+            "95% stratified bootstrap over the seeds,\n"
+            "cheetah,sensor_camera_error_ratio,sensor d4a80e-30 (Medium),its start error,<,0.1000,1,1,100000,0.0500,,,1,,no interval: 1 seed,\n"
+            "cheetah,sensor_camera_error_ratio,sensor d5a60e-20 (Hard),its start error,<,0.1000,0,0,,,,,,,missing: sensor d5a60e-20 (Hard),\n"
             "cheetah,vmail_vs_dreamer_v1,vmail d3a90e-45 (Expert),Dreamer v1: paper A,>=,0.7000,2,0,100000,1.0000,0.6667,1.3333,1,0,"
-            "95% stratified bootstrap over the seeds; published mean 150.0000 interpolated at 100000\n");
+            "95% stratified bootstrap over the seeds; published mean 150.0000 interpolated at 100000,\n");
   EXPECT_EQ(write_goal_report({runs.back()}, dir / "published.in", dir / "none"), 0);  // no sensor or vmail run: no file
   EXPECT_FALSE(fs::exists(dir / "none"));
   fs::remove_all(dir);

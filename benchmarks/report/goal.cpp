@@ -43,6 +43,15 @@ struct Group {
     for (const RunRecord* r : runs) out.push_back(r->final_episodes.empty() ? std::vector<double>{r->evals.back().return_mean} : r->final_episodes);
     return out;
   }
+  // Every evaluation of the last third of training, all seeds.
+  std::vector<double> late_returns() const {
+    std::vector<double> out;
+    for (const RunRecord* r : runs) {
+      const auto v = sb::bench::late_returns(*r);
+      out.insert(out.end(), v.begin(), v.end());
+    }
+    return out;
+  }
   // Each seed's final camera error over its start error.
   Seeds camera_ratios() const {
     Seeds out;
@@ -66,6 +75,7 @@ struct Row {
   int seeds = 0, reference_seeds = 0;
   long env_steps = 0;
   double value = kNaN;
+  double late_value = kNaN;  // the same ratio over the last third of training (return ratios only)
   Interval ci{};
   bool has_interval = false;
   std::string note{};
@@ -111,6 +121,7 @@ Row return_ratio(const std::string& claim, const Group& subject, const Group& re
   std::vector<Seeds> groups = {subject.returns(), reference.returns()};
   row.value = ratio({flatten(groups[0]), flatten(groups[1])});
   add_interval(row, groups, ratio);
+  row.late_value = mean(subject.late_returns()) / mean(reference.late_returns());
   if (subject.steps() != reference.steps())
     row.note += "; env steps differ: " + std::to_string(subject.steps()) + " against " + std::to_string(reference.steps());
   return row;
@@ -166,7 +177,7 @@ int write_goal_report(const std::vector<RunRecord>& runs, const fs::path& publis
     if (r.method == "sensor" || r.method == "vmail") envs.insert(r.env);
   if (envs.empty()) return 0;
   const auto curves = read_published_curves(published_curves);
-  std::string csv = "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note\n";
+  std::string csv = "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note,late_value\n";
   int n = 0;
   for (const std::string env : {"walker", "cheetah"}) {
     if (!envs.count(env)) continue;
@@ -185,7 +196,7 @@ int write_goal_report(const std::vector<RunRecord>& runs, const fs::path& publis
              std::to_string(r.reference_seeds) + "," + (measured ? std::to_string(r.env_steps) : "") + "," + f4(r.value) + "," +
              (r.has_interval ? f4(r.ci.low) : "") + "," + (r.has_interval ? f4(r.ci.high) : "") + "," +
              (measured ? (holds(r.value, r.comparison, r.target) ? "1" : "0") : "") + "," + (r.has_interval ? (clears ? "1" : "0") : "") + "," + field(r.note) +
-             "\n";
+             "," + (std::isnan(r.late_value) ? "" : f4(r.late_value)) + "\n";
       ++n;
     }
   }

@@ -12,7 +12,8 @@
 // stratified bootstrap (each group's seeds resampled apart, each with all its episodes; fixed
 // generator seed), present only when every group in the ratio has 2+ seeds. `met` judges the
 // point value, `ci_clears` whether the whole interval is on the target's side. A row whose runs
-// are missing keeps its place with empty numbers and says what is missing.
+// are missing keeps its place with empty numbers and says what is missing. `late_value`: a return
+// ratio over the last third of training (report.hpp's late_returns; no interval).
 #pragma once
 
 #include <filesystem>

@@ -119,6 +119,10 @@ struct Final {
   IqmInterval iqm;
   double err_start = kNaN, err_final = kNaN, d = kNaN, a = kNaN, e = kNaN;
   double err_median = kNaN;  // the camera's error over the whole episode, not only at its end
+  // The last third of training (late_returns), equal weights over evaluations and seeds.
+  long late_from = 0;
+  int late_evals = 0;
+  double late_mean = kNaN;
 };
 
 // The median over agent steps of the camera's error to the expert view in each episode of the
@@ -152,6 +156,14 @@ Final final_of(const std::vector<const RunRecord*>& group) {
     em.push_back(median_view_error(r->dir, x.env_step));
   }
   f.err_median = mean_skipping_nan(em);
+  std::vector<double> late;
+  for (const RunRecord* r : group) {
+    f.late_from = std::max(f.late_from, late_from_step(*r));
+    const auto v = late_returns(*r);
+    late.insert(late.end(), v.begin(), v.end());
+  }
+  f.late_evals = static_cast<int>(late.size());
+  f.late_mean = mean_skipping_nan(late);
   f.ret = pool(last);
   f.iqm = iqm_interval(episodes);
   f.err_start = mean_skipping_nan(es), f.err_final = mean_skipping_nan(ef), f.d = mean_skipping_nan(d), f.a = mean_skipping_nan(a), f.e = mean_skipping_nan(e);
@@ -187,7 +199,8 @@ std::vector<CurvePoint> curve_of(const std::vector<const RunRecord*>& group) {
 void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::ostringstream s;
   s << "env,method,view,seeds,env_steps,return_mean,return_std,normalized_mean,view_error_start,view_error_final,"
-       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged,iqm,iqm_ci_low,iqm_ci_high,interval,view_error_median\n";
+       "view_label,expert_return,episodes,camera_d,camera_a,camera_e,privileged,iqm,iqm_ci_low,iqm_ci_high,interval,view_error_median,"
+       "late_from_step,late_evals,late_return_mean\n";
   for (const auto& g : groups_of(runs)) {
     const Final f = final_of(g);
     const double expert = expert_return(g[0]->env);
@@ -195,7 +208,7 @@ void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
       << f4(f.ret.std) << ',' << f4(f.ret.mean / expert) << ',' << f4(f.err_start) << ',' << f4(f.err_final) << ',' << view_label(g[0]->view)
       << ',' << f4(expert) << ',' << f.ret.episodes << ',' << f4(f.d) << ',' << f4(f.a) << ',' << f4(f.e) << ',' << (g[0]->privileged ? 1 : 0)
       << ',' << f4(f.iqm.iqm) << ',' << (f.iqm.has_interval ? f4(f.iqm.low) : "") << ',' << (f.iqm.has_interval ? f4(f.iqm.high) : "") << ','
-      << f.iqm.note << ',' << f4(f.err_median) << '\n';
+      << f.iqm.note << ',' << f4(f.err_median) << ',' << f.late_from << ',' << f.late_evals << ',' << f4(f.late_mean) << '\n';
   }
   write_file_atomic(out / "final.csv", s.str());
 }
@@ -230,7 +243,7 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
   std::ostringstream s;
   s << "env,initial_view,view,sensor_seeds,sensor_mean,sensor_std,vmail_seeds,vmail_mean,vmail_std,"
        "paper_sensor_mean,paper_sensor_std,paper_vmail_mean,paper_vmail_std,sensor_minus_paper,vmail_minus_paper,"
-       "sensor_iqm,sensor_iqm_ci_low,sensor_iqm_ci_high,vmail_iqm,vmail_iqm_ci_low,vmail_iqm_ci_high\n";
+       "sensor_iqm,sensor_iqm_ci_low,sensor_iqm_ci_high,vmail_iqm,vmail_iqm_ci_low,vmail_iqm_ci_high,sensor_late_mean,vmail_late_mean\n";
   for (const auto& env : {std::string("walker"), std::string("cheetah")}) {
     if (!envs.count(env)) continue;
     for (const char* label : {"expert", "easy", "medium", "hard"}) {
@@ -238,7 +251,7 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
       const std::string name = view_label(view);
       s << env << ',' << name << ',' << view;
       std::map<std::string, double> ours;
-      std::string iqm_cells;
+      std::string iqm_cells, late_cells;
       for (const std::string method : {"sensor", "vmail"}) {
         std::vector<const RunRecord*> g;
         for (const auto& r : runs)
@@ -247,12 +260,13 @@ void write_consistency_csv(const std::vector<RunRecord>& runs, const fs::path& o
         ours[method] = g.empty() ? kNaN : f.ret.mean;
         iqm_cells += "," + (g.empty() ? std::string() : f4(f.iqm.iqm)) + "," + (f.iqm.has_interval ? f4(f.iqm.low) : "") + "," +
                      (f.iqm.has_interval ? f4(f.iqm.high) : "");
+        late_cells += "," + (g.empty() ? std::string() : f4(f.late_mean));
         s << ',' << g.size() << ',' << (g.empty() ? "" : f4(f.ret.mean)) << ',' << (g.empty() ? "" : f4(f.ret.std));
       }
       const auto row = paper.count(name) ? paper.at(name) : std::map<std::string, std::pair<double, double>>{};
       auto p = [&](const std::string& m) { return row.count(m) ? row.at(m) : std::pair<double, double>{kNaN, kNaN}; };
       s << ',' << f4(p("SENSOR").first) << ',' << f4(p("SENSOR").second) << ',' << f4(p("V-MAIL").first) << ',' << f4(p("V-MAIL").second) << ','
-        << f4(ours["sensor"] - p("SENSOR").first) << ',' << f4(ours["vmail"] - p("V-MAIL").first) << iqm_cells << '\n';
+        << f4(ours["sensor"] - p("SENSOR").first) << ',' << f4(ours["vmail"] - p("V-MAIL").first) << iqm_cells << late_cells << '\n';
     }
   }
   write_file_atomic(out / "consistency.csv", s.str());
@@ -274,8 +288,8 @@ void write_summary_md(const fs::path& out, bool with_goal) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
   s << "# Report summary\n\nWritten by `sensorbench report` from `final.csv` and `consistency.csv` beside this file; the CSVs hold every digit.\n\n";
-  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | IQM [95% CI] | normalised | camera error start -> final | camera error, episode median |\n"
-       "|---|---|---|---|---|---|---|---|---|---|\n";
+  s << "## Final evaluation (final.csv)\n\n| env | method | start view | seeds | env steps | return | IQM [95% CI] | normalised | camera error start -> final | camera error, episode median | last third: mean return (from env step, evals) |\n"
+       "|---|---|---|---|---|---|---|---|---|---|---|\n";
   if (!final_rows.empty()) {
     const auto& h = final_rows[0];
     for (std::size_t i = 1; i < final_rows.size(); ++i) {
@@ -287,13 +301,14 @@ void write_summary_md(const fs::path& out, bool with_goal) {
         << (r.at(col(h, "iqm_ci_low")).empty() ? " (" + r.at(col(h, "interval")) + ")"
                                               : " [" + md_number(r.at(col(h, "iqm_ci_low")), 1) + ", " + md_number(r.at(col(h, "iqm_ci_high")), 1) + "]")
         << " | " << md_number(r.at(col(h, "normalized_mean")), 3) << " | " << md_number(r.at(col(h, "view_error_start")), 2) << " -> "
-        << md_number(r.at(col(h, "view_error_final")), 2) << " | " << md_number(r.at(col(h, "view_error_median")), 2) << " |\n";
+        << md_number(r.at(col(h, "view_error_final")), 2) << " | " << md_number(r.at(col(h, "view_error_median")), 2) << " | "
+        << md_number(r.at(col(h, "late_return_mean")), 1) << " (" << r.at(col(h, "late_from_step")) << ", " << r.at(col(h, "late_evals")) << ") |\n";
     }
   }
   const auto cons = read_csv(out / "consistency.csv");
   s << "\n## Table 1 layout (consistency.csv): return from each initial view, ours beside the paper's\n\n"
        "The paper's Table 1 does not name its task, so its numbers stand beside both envs (`results/paper/table1.csv`).\n\n"
-       "| env | initial view | SENSOR (seeds) | V-MAIL (seeds) | paper SENSOR | paper V-MAIL |\n|---|---|---|---|---|---|\n";
+       "| env | initial view | SENSOR (seeds) | V-MAIL (seeds) | SENSOR, last third | V-MAIL, last third | paper SENSOR | paper V-MAIL |\n|---|---|---|---|---|---|---|---|\n";
   if (!cons.empty()) {
     const auto& h = cons[0];
     auto pm = [&](const std::vector<std::string>& r, const std::string& m, const std::string& sd) {
@@ -303,13 +318,14 @@ void write_summary_md(const fs::path& out, bool with_goal) {
       const auto& r = cons[i];
       s << "| " << r.at(col(h, "env")) << " | " << r.at(col(h, "initial_view")) << " | " << pm(r, "sensor_mean", "sensor_std") << " ("
         << r.at(col(h, "sensor_seeds")) << ") | " << pm(r, "vmail_mean", "vmail_std") << " (" << r.at(col(h, "vmail_seeds")) << ") | "
+        << md_number(r.at(col(h, "sensor_late_mean")), 1) << " | " << md_number(r.at(col(h, "vmail_late_mean")), 1) << " | "
         << pm(r, "paper_sensor_mean", "paper_sensor_std") << " | " << pm(r, "paper_vmail_mean", "paper_vmail_std") << " |\n";
     }
   }
   if (with_goal) {
     const auto goal = read_csv(out / "goal.csv");
     s << "\n## The goal (goal.csv, issue 18): each ratio, its 95% interval over seeds, and whether it holds\n\n"
-         "| env | claim | subject | reference | target | seeds | env steps | value [95% CI] | met |\n|---|---|---|---|---|---|---|---|---|\n";
+         "| env | claim | subject | reference | target | seeds | env steps | value [95% CI] | met | value over the last third |\n|---|---|---|---|---|---|---|---|---|---|\n";
     const auto& h = goal.at(0);
     for (std::size_t i = 1; i < goal.size(); ++i) {
       const auto& r = goal[i];
@@ -318,7 +334,7 @@ void write_summary_md(const fs::path& out, bool with_goal) {
       const std::string met = c("met").empty() ? "- (" + c("note") + ")" : std::string(c("met") == "1" ? "yes" : "no") + (c("ci_clears") == "1" ? ", whole interval" : "");
       s << "| " << c("env") << " | " << c("claim") << " | " << c("subject") << " | " << c("reference") << " | " << c("comparison") << " "
         << md_number(c("target"), 2) << " | " << c("seeds") << " | " << (c("env_steps").empty() ? "-" : c("env_steps")) << " | "
-        << md_number(c("value"), 3) << ci << " | " << met << " |\n";
+        << md_number(c("value"), 3) << ci << " | " << met << " | " << md_number(c("late_value"), 3) << " |\n";
     }
   }
   write_file_atomic(out / "summary.md", s.str());
@@ -466,6 +482,15 @@ void write_strips(const std::vector<RunRecord>& runs, const fs::path& out) {
 }
 
 }  // namespace
+
+long late_from_step(const RunRecord& run) { return run.evals.empty() ? 0 : 2 * run.evals.back().env_step / 3; }
+
+std::vector<double> late_returns(const RunRecord& run) {
+  std::vector<double> out;
+  for (const auto& x : run.evals)
+    if (x.env_step >= late_from_step(run)) out.push_back(x.return_mean);
+  return out;
+}
 
 Pooled pool(const std::vector<RunRecord::Eval>& evals) {
   Pooled p;

@@ -42,6 +42,12 @@ struct Pooled {
 };
 Pooled pool(const std::vector<RunRecord::Eval>& evals);
 
+// The last third of a run's training: its evaluations at or after 2/3 of its last env step
+// (200k-300k of a 300k run). One final evaluation of 5 episodes swings with the policy's last
+// updates; the mean over these is the plateau it came from (final.csv's late_* columns).
+long late_from_step(const RunRecord& run);
+std::vector<double> late_returns(const RunRecord& run);  // those evaluations' mean returns
+
 // As every report CSV prints numbers: four decimals, NaN as an empty field (fixed formatting
 // keeps regenerated CSVs byte-identical and diffs readable).
 std::string f4(double v);
