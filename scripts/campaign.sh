@@ -77,6 +77,21 @@ for (env, method, view), seeds in cells.items():
     steps = ", ".join(f"{k}: {v[1]}" for k, v in sorted(seeds.items()))
     hours = sum(v[2] for v in seeds.values()) / 3600
     print(f"| {env} {method} {view} | {len(done)} ({', '.join(done) or '-'}) | {steps} | {hours:.2f} |")
+# item 3's tuning trials (runs/tune/<method>-<env>-<view>/trial-<hash>), one row per search
+searches = collections.OrderedDict()
+for status in sorted(glob.glob("runs/tune/*/trial-*/status.json")):
+    try:
+        s = json.load(open(status))
+    except Exception:
+        continue
+    searches.setdefault(status.split("/")[2], []).append(s)
+if searches:
+    print("\n| tune search | trials finished | unfinished trials (env steps) | core-hours |\n|---|---|---|---|")
+    for name, trials in searches.items():
+        done = sum(t.get("state") == "finished" for t in trials)
+        running = ", ".join(str(t.get("env_steps", 0)) for t in trials if t.get("state") != "finished") or "-"
+        hours = sum(t.get("cpu_s") or t.get("wall_s") or 0.0 for t in trials) / 3600
+        print(f"| {name} | {done} | {running} | {hours:.2f} |")
 EOF
   } >"$tmp"
   mv "$tmp" "$out"
