@@ -13,7 +13,8 @@
 # mi sweeps already after V-MAIL from Expert and Hard):
 #   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
 #      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
-#      cells; results/tune/ gets tune.csv, tune.png and best.txt
+#      cells; results/tune/ gets tune.csv, tune.png and best.txt; then the defaults once more at
+#      seed 1 (results/tune/defaults-seed1.csv), the objective's seed-to-seed spread
 #   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
@@ -191,6 +192,16 @@ tune_and_ship() {
   fi
   for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done
   tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
+  # How far a trial's objective moves with the seed alone: the search's first point (the
+  # defaults) again at seed 1, so that the optimum's gain can be read against it.
+  local check=runs/tune-seed1/tune/sensor-cheetah-d1a120e-30
+  mkdir -p runs/tune-seed1/tune
+  if nice -n 5 "$bin" tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 1 --steps 50000 \
+       --preset "$preset" --runs runs/tune-seed1 --seed 1 --threads 1 --quiet >"$check.log" 2>&1; then
+    cp "$check/tune.csv" results/tune/defaults-seed1.csv.tmp && mv results/tune/defaults-seed1.csv.tmp results/tune/defaults-seed1.csv
+  else
+    echo "campaign: the tune seed check failed (see $check.log)" >&2
+  fi
 }
 
 # Item 6: the mi sweeps (d, a and e on both envs; scripts/mi-sweeps.sh, two at a time, about
@@ -217,6 +228,7 @@ mi_sweeps() {
 extras() {
   if ((plan)); then
     echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
+    echo "(extras) then the same with --budget 1 --seed 1 --runs runs/tune-seed1 (the defaults at a second seed)"
     block cheetah sensor,vmail-as d1a120e-30 1
     return
   fi
