@@ -80,12 +80,12 @@ for (env, method, view), seeds in cells.items():
     print(f"| {env} {method} {view} | {len(done)} ({', '.join(done) or '-'}) | {steps} | {hours:.2f} |")
 # item 3's tuning trials (runs/tune/<method>-<env>-<view>/trial-<hash>), one row per search
 searches = collections.OrderedDict()
-for status in sorted(glob.glob("runs/tune/*/trial-*/status.json")):
+for status in sorted(glob.glob("runs/tune/*/trial-*/status.json") + glob.glob("runs/tune-seed1/tune/*/trial-*/status.json")):
     try:
         s = json.load(open(status))
     except Exception:
         continue
-    searches.setdefault(status.split("/")[2], []).append(s)
+    searches.setdefault(os.path.dirname(os.path.dirname(status)), []).append(s)
 if searches:
     print("\n| tune search | trials finished | unfinished trials (env steps) | core-hours |\n|---|---|---|---|")
     for name, trials in searches.items():
