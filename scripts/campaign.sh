@@ -108,7 +108,24 @@ ship() {
     scripts/ship-runs.sh "$d" >/dev/null
     [[ -f $d/policy.pt ]] && scripts/ship-policy.sh "$d" "results/main/policies/${d#runs/main/}" >/dev/null
   done
+  # Block e's robustness evaluations, one directory per test view (what the report's
+  # robustness.csv and figures read), so that a report from results/runs has them too.
+  for s in runs/main/robustness/*/*/*/seed*/*/episodes.csv; do
+    [[ -f $s ]] || continue
+    d=$(dirname "$s")
+    copy_dir_files "$d" "results/$d" episodes.csv camera.csv
+  done
   progress >/dev/null
+}
+
+# SRC DEST FILE...: the files of SRC that exist into DEST, which is replaced whole through a
+# temporary name.
+copy_dir_files() {
+  local src=$1 dest=$2 f
+  shift 2
+  rm -rf "$dest.tmp" && mkdir -p "$dest.tmp"
+  for f in "$@"; do [[ -f $src/$f ]] && cp "$src/$f" "$dest.tmp/"; done
+  rm -rf "$dest" && mv "$dest.tmp" "$dest"
 }
 
 # A fresh checkout has no runs/ (session 17 began on a new machine and lost two cells at ~95k):
@@ -126,6 +143,15 @@ restore() {
     [[ -f $policy ]] && cp "$policy" "$run.tmp/"
     mv "$run.tmp" "$run"
     echo "campaign: restored finished $run from results/" >&2
+  done
+  # Shipped robustness evaluations, or the report from runs/ would write a robustness.csv
+  # without them.
+  for s in results/runs/main/robustness/*/*/*/seed*/*/episodes.csv; do
+    [[ -f $s ]] || continue
+    d=$(dirname "$s"); run=${d#results/}
+    [[ -f $run/episodes.csv ]] && continue
+    copy_dir_files "$d" "$run" episodes.csv camera.csv
+    echo "campaign: restored $run from results/" >&2
   done
 }
 

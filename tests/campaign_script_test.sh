@@ -6,6 +6,7 @@
 #   - ship: a finished cell of runs/ reaches results/runs/main (camera.csv cut to its last
 #     evaluation) and results/main/policies; an unfinished one does not; a shipped policy is
 #     never overwritten;
+#   - robustness evaluations: a shipped one comes back to runs/, a live one is shipped;
 #   - the report runs with build/sensorbench and the progress table lists every cell.
 # Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
@@ -48,6 +49,12 @@ mkdir -p results/main/policies/cheetah/bc/d5a60e-20/seed0
 echo shipped-bc-policy >results/main/policies/cheetah/bc/d5a60e-20/seed0/policy.pt
 cell runs/main/cheetah/bc/d5a60e-20/seed0 finished 300000
 echo rerun-bc-policy >runs/main/cheetah/bc/d5a60e-20/seed0/policy.pt
+# Robustness evaluations (one directory per test view): one shipped, one only in runs/.
+rob=main/robustness/cheetah
+mkdir -p results/runs/$rob/sensor/d1a120e-30/seed0/d5a60e-20 runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30
+echo shipped-episodes >results/runs/$rob/sensor/d1a120e-30/seed0/d5a60e-20/episodes.csv
+echo live-episodes >runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/episodes.csv
+echo live-camera >runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/camera.csv
 
 scripts/campaign.sh --report >"$t/out.log" 2>&1 || { cat "$t/out.log" >&2; fail "--report exited non-zero"; }
 
@@ -69,6 +76,9 @@ d=results/runs/main/cheetah/sensor/d5a60e-20/seed0
 [[ $(cat results/main/policies/cheetah/bc/d5a60e-20/seed0/policy.pt) == shipped-bc-policy ]] || fail "a shipped policy was overwritten"
 [[ ! -e results/runs/main/cheetah/vmail/d5a60e-20 ]] || fail "an unfinished cell was shipped"
 grep -q '"finished"' results/runs/main/cheetah/vmail/d3a90e-45/seed0/status.json || fail "shipping a live unfinished run replaced its shipped finished copy"
+[[ $(cat runs/$rob/sensor/d1a120e-30/seed0/d5a60e-20/episodes.csv 2>/dev/null) == shipped-episodes ]] || fail "the shipped robustness evaluation was not restored"
+[[ $(cat results/runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/episodes.csv 2>/dev/null) == live-episodes &&
+   $(cat results/runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/camera.csv 2>/dev/null) == live-camera ]] || fail "the live robustness evaluation was not shipped"
 [[ $(cat report.args 2>/dev/null) == "report --name main --runs runs --out results/main" ]] || fail "the report did not run as expected (args: $(cat report.args 2>/dev/null))"
 p=results/main/progress.md
 for c in "cheetah sensor d3a90e-45 | 1 (seed0)" "cheetah sensor d5a60e-20 | 1 (seed0)" "cheetah vmail d5a60e-20 | 0 (-) | seed0: 98000" "cheetah vmail d3a90e-45 | 0 (-) | seed0: 42000"; do
