@@ -210,20 +210,17 @@ block() {
 # Item 3: the tune study, then its table, figure and best point (the command's last lines) to
 # results/tune/, each through a temporary name.
 tune_and_ship() {
-  local study=runs/tune/sensor-cheetah-d1a120e-30 f
-  mkdir -p runs/tune results/tune
-  if ! nice -n 5 "$bin" tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 \
-       --preset "$preset" --runs runs --threads 1 --quiet >"$study.log" 2>&1; then
+  local study=runs/tune/sensor-cheetah-d1a120e-30 check=runs/tune-seed1/tune/sensor-cheetah-d1a120e-30 f
+  local tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --steps 50000 --preset "$preset" --threads 1 --quiet)
+  mkdir -p runs/tune results/tune runs/tune-seed1/tune
+  if ! nice -n 5 "$bin" "${tune[@]}" --budget 8 --runs runs >"$study.log" 2>&1; then
     echo "campaign: tune failed (see $study.log)" >&2; return
   fi
   for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done
   tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
   # How far a trial's objective moves with the seed alone: the search's first point (the
   # defaults) again at seed 1, so that the optimum's gain can be read against it.
-  local check=runs/tune-seed1/tune/sensor-cheetah-d1a120e-30
-  mkdir -p runs/tune-seed1/tune
-  if nice -n 5 "$bin" tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 1 --steps 50000 \
-       --preset "$preset" --runs runs/tune-seed1 --seed 1 --threads 1 --quiet >"$check.log" 2>&1; then
+  if nice -n 5 "$bin" "${tune[@]}" --budget 1 --seed 1 --runs runs/tune-seed1 >"$check.log" 2>&1; then
     cp "$check/tune.csv" results/tune/defaults-seed1.csv.tmp && mv results/tune/defaults-seed1.csv.tmp results/tune/defaults-seed1.csv
   else
     echo "campaign: the tune seed check failed (see $check.log)" >&2

@@ -6,7 +6,8 @@ camera's departure can be set against the body's fall (results/README "main/").
     scripts/trace-summary.py TRACE.csv... > summary.csv
 
 Columns: trace (file name), episode, steps, return (sum of rewards), first_near (first agent
-step with view error < --near), median_error (median view error over agent steps 50-300),
+step with view error < --near), median_error (median view error over agent steps 50-300; the whole
+episode when it is shorter),
 first_leave (first step after first_near with error > --leave; empty: never), first_flip (first
 step with |torso pitch| = |proprio_1| > --flip rad; empty: never), final_error.
 """
