@@ -15,10 +15,9 @@
 #                    /work/pin/ae41b3d (about 8 minutes on 2 cores). ae41b3d's training code
 #                    is 45375a6's but for agent.disc_input (off by default). At session 20's
 #                    end: cheetah's Table 1 done at seed 0, sensor from d1a120e-30 done with its
-#                    robustness evaluation, tune's 8 trials (results/tune); in flight: the
-#                    tune's seed-1 check (runs/tune-seed1) beside vmail-as from d1a120e-30
-#                    (started 17:15 UTC), then vmail-as's robustness evaluation, then block
-#                    a's seeds 1-2.
+#                    robustness evaluation, tune's 8 trials and its seed-1 check
+#                    (results/tune); in flight: vmail-as from d1a120e-30 (started 17:15
+#                    UTC), then vmail-as's robustness evaluation, then block a's seeds 1-2.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
