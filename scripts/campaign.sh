@@ -213,6 +213,11 @@ tune_and_ship() {
   local study=runs/tune/sensor-cheetah-d1a120e-30 check=runs/tune-seed1/tune/sensor-cheetah-d1a120e-30 f
   local tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --steps 50000 --preset "$preset" --threads 1 --quiet)
   mkdir -p runs/tune results/tune runs/tune-seed1/tune
+  # Shipped already: a rerun would find every trial cached and ship tables that say so,
+  # losing which trials the search trained.
+  if [[ -f results/tune/tune.csv && -f results/tune/best.txt && -f results/tune/defaults-seed1.csv ]]; then
+    echo "campaign: tune already shipped in results/tune (remove it to run the study again)" >&2; return
+  fi
   if ! nice -n 5 "$bin" "${tune[@]}" --budget 8 --runs runs >"$study.log" 2>&1; then
     echo "campaign: tune failed (see $study.log)" >&2; return
   fi
