@@ -13,8 +13,9 @@
 # mi sweeps already after V-MAIL from Expert and Hard):
 #   item 3: `tune` of eps0 and the ensemble sizes, cheetah sensor from d1a120e-30, 8 trials of
 #      50k env steps (the first trial is the defaults, eps0 0.1 and DE-(5,3)), beside block e's
-#      cells; results/tune/ gets tune.csv, tune.png and best.txt; then the defaults once more at
-#      seed 1 (results/tune/defaults-seed1.csv), the objective's seed-to-seed spread
+#      cells; results/tune/ gets tune.csv, tune.png and best.txt; then the defaults and the best
+#      point once more at seed 1 (defaults-seed1.csv, best-seed1.csv), the objective's
+#      seed-to-seed spread (scripts/tune-study.sh)
 #   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
@@ -80,7 +81,7 @@ for (env, method, view), seeds in cells.items():
     print(f"| {env} {method} {view} | {len(done)} ({', '.join(done) or '-'}) | {steps} | {hours:.2f} |")
 # item 3's tuning trials (runs/tune/<method>-<env>-<view>/trial-<hash>), one row per search
 searches = collections.OrderedDict()
-for status in sorted(glob.glob("runs/tune/*/trial-*/status.json") + glob.glob("runs/tune-seed1/tune/*/trial-*/status.json")):
+for status in sorted(glob.glob("runs/tune/*/trial-*/status.json") + glob.glob("runs/tune-*seed1/tune/*/trial-*/status.json")):
     try:
         s = json.load(open(status))
     except Exception:
@@ -207,29 +208,10 @@ block() {
   report_main "$bin"
 }
 
-# Item 3: the tune study, then its table, figure and best point (the command's last lines) to
-# results/tune/, each through a temporary name.
+# Item 3: the tune study and its seed checks (scripts/tune-study.sh, resumable, each part
+# skipped once results/tune has it).
 tune_and_ship() {
-  local study=runs/tune/sensor-cheetah-d1a120e-30 check=runs/tune-seed1/tune/sensor-cheetah-d1a120e-30 f
-  local tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --steps 50000 --preset "$preset" --threads 1 --quiet)
-  mkdir -p runs/tune results/tune runs/tune-seed1/tune
-  # Shipped already: a rerun would find every trial cached and ship tables that say so,
-  # losing which trials the search trained.
-  if [[ -f results/tune/tune.csv && -f results/tune/best.txt && -f results/tune/defaults-seed1.csv ]]; then
-    echo "campaign: tune already shipped in results/tune (remove it to run the study again)" >&2; return
-  fi
-  if ! nice -n 5 "$bin" "${tune[@]}" --budget 8 --runs runs >"$study.log" 2>&1; then
-    echo "campaign: tune failed (see $study.log)" >&2; return
-  fi
-  for f in tune.csv tune.png; do cp "$study/$f" "results/tune/$f.tmp" && mv "results/tune/$f.tmp" "results/tune/$f"; done
-  tail -n 4 "$study.log" >results/tune/best.txt.tmp && mv results/tune/best.txt.tmp results/tune/best.txt
-  # How far a trial's objective moves with the seed alone: the search's first point (the
-  # defaults) again at seed 1, so that the optimum's gain can be read against it.
-  if nice -n 5 "$bin" "${tune[@]}" --budget 1 --seed 1 --runs runs/tune-seed1 >"$check.log" 2>&1; then
-    cp "$check/tune.csv" results/tune/defaults-seed1.csv.tmp && mv results/tune/defaults-seed1.csv.tmp results/tune/defaults-seed1.csv
-  else
-    echo "campaign: the tune seed check failed (see $check.log)" >&2
-  fi
+  scripts/tune-study.sh "$bin" "$preset" results/tune || echo "campaign: the tune study failed" >&2
 }
 
 # Item 6: the mi sweeps (d, a and e on both envs; scripts/mi-sweeps.sh, two at a time, about
@@ -256,7 +238,7 @@ mi_sweeps() {
 extras() {
   if ((plan)); then
     echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
-    echo "(extras) then the same with --budget 1 --seed 1 --runs runs/tune-seed1 (the defaults at a second seed)"
+    echo "(extras) then the same with --budget 1 --seed 1 at the defaults and at the best point (scripts/tune-study.sh)"
     block cheetah sensor,vmail-as d1a120e-30 1
     return
   fi

@@ -35,3 +35,4 @@ endif()
 # The campaign script's restore and ship steps on a made-up tree (no binary, about 2 s).
 add_test(NAME CampaignScript.RestoresAndShipsFinishedCells COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign_script_test.sh)
 add_test(NAME TraceSummary.FindsNearLeaveAndFlipSteps COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/trace_summary_test.sh)
+add_test(NAME TuneStudyScript.RunsEachPartOnceAndShipsIt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune_study_test.sh)
