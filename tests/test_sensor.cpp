@@ -304,11 +304,13 @@ TEST(SensorAgent, PessimismTrainsAPriorEnsembleAndChargesItsSpread) {
   ctx.config["prior_heads"] = 3;
   ctx.config["model_lr"] = 1e-3;
   torch::manual_seed(11);  // the same draws whatever ran before in this process
-  const auto steps = agents::sensor_iterations(ctx, 30);
+  // 60 updates: at 30 the loss rose in 2 of 8 seeds tried (session 21: the targets move as the
+  // world model trains); at 60 it fell in all 8, to 0.28-0.63 of its start.
+  const auto steps = agents::sensor_iterations(ctx, 60);
   ASSERT_TRUE(steps.front().count("prior_loss") && steps.front().count("prior_spread_imagined"));
   // The targets move as the world model trains, so compare the first and last five updates.
   const auto [first, last] = first_and_last_five("prior_loss", steps);
-  EXPECT_LT(last, first);
+  EXPECT_LT(last, 0.8 * first);
   EXPECT_GT(steps.back().at("prior_spread_imagined"), 0.0);
   ctx.config["pessimism"] = 0.0;
   EXPECT_FALSE(agents::sensor_iterations(ctx, 1).front().count("prior_loss"));
