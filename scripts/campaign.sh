@@ -22,8 +22,8 @@
 # cell, --lanes cells at once, niced so builds and tests keep the machine usable.
 #
 # The binary is pinned to COMMIT: built once in a worktree (/work/pin/COMMIT; its presets are
-# that commit's too) and copied to /work/bin/sensorbench-COMMIT, so rebuilding this tree never
-# changes a running cell.
+# that commit's too) and copied to /work/bin/sensorbench-COMMIT (SENSORBENCH_BIN_DIR moves
+# /work/bin), so rebuilding this tree never changes a running cell.
 #
 #   scripts/campaign.sh COMMIT [--lanes N] [--steps N] [--preset P] [--plan]
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
@@ -183,7 +183,8 @@ while (($#)); do
 done
 [[ $lanes =~ ^[1-9][0-9]*$ && $steps =~ ^[1-9][0-9]*$ ]] || { echo "campaign: --lanes and --steps take positive integers" >&2; exit 2; }
 
-bin=/work/bin/sensorbench-$commit
+bindir=${SENSORBENCH_BIN_DIR:-/work/bin}
+bin=$bindir/sensorbench-$commit
 if [[ ! -x $bin ]]; then
   git rev-parse --verify -q "$commit^{commit}" >/dev/null || { echo "campaign: '$commit' is not a commit of this repository" >&2; exit 2; }
   pin=/work/pin/$commit
@@ -191,7 +192,7 @@ if [[ ! -x $bin ]]; then
   SENSORBENCH_SKIP_BUILD=1 scripts/setup.sh  # the packages only
   cmake -S "$pin" -B "$pin/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
   nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
-  mkdir -p /work/bin && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
+  mkdir -p "$bindir" && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
 restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
@@ -253,21 +254,54 @@ extras() {
   wait
 }
 
+# The rest as lanes: each of `lanes` workers walks the same ordered list of blocks and runs
+# their unfinished cells one at a time (`matrix ... --cell K`); a cell another lane holds is
+# skipped (matrix's claim file: the cell exits with 3), and one that finished meanwhile returns
+# at once. So no lane waits for the other to finish a block's last cell (with one `matrix
+# --jobs 2` per block, a 2-core-hour cell at a block's end left a core idle for up to 2 hours).
+# After each cell: ship and report, one lane at a time.
+lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
+  local spec envs methods views seeds k state dir rc
+  for spec in "$@"; do
+    IFS='|' read -r envs methods views seeds <<<"$spec"
+    local args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views"
+                --seeds "$seeds" --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
+    # --plan: cell, env, method, view, seed, state, dir (one header line).
+    while IFS=$'\t' read -r k _ _ _ _ state dir; do
+      [[ $state == done || $state == running ]] && continue
+      mkdir -p "$dir" && rc=0
+      nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads 1 --quiet >>"$dir/log.txt" 2>&1 || rc=$?
+      ((rc == 3)) && continue  # another lane has it
+      ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
+      { flock 9; ship; report_main "$bin" >/dev/null 2>&1; } 9>runs/main/.ship.lock
+    done < <("$bin" "${args[@]}" --plan | tail -n +2)
+  done
+}
+
 hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
-for seeds in 1 3; do
-  # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it
-  # (the <= 0.35 claim); then the rest of Table 1.
-  block cheetah vmail "d3a90e-45,$hard" "$seeds"
-  # The mi sweeps (1.5 core-hours, each done within a session) before the next 2-core-hour cells:
-  # on a machine that does not outlive the session only finished work survives.
-  if [[ $seeds == 1 ]]; then mi_sweeps; fi
-  block cheetah sensor,vmail consistency "$seeds"
-  if [[ $seeds == 1 ]]; then extras; fi
-done
-for seeds in 1 3; do block cheetah "$figure" "$hard" "$seeds"; done
-for seeds in 1 3; do
-  block walker sensor,vmail consistency "$seeds"
-  block walker "$figure" "$hard" "$seeds"
-done
-((plan)) && exit 0
+# Seed 0 of cheetah's blocks first, with the mi sweeps and the extras between them.
+# V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it (the
+# <= 0.35 claim); then the rest of Table 1.
+block cheetah vmail "d3a90e-45,$hard" 1
+# The mi sweeps (1.5 core-hours, each done within a session) before the next 2-core-hour cells:
+# on a machine that does not outlive the session only finished work survives.
+mi_sweeps
+block cheetah sensor,vmail consistency 1
+extras
+tail_blocks=("cheetah|vmail|d3a90e-45,$hard|3" "cheetah|sensor,vmail|consistency|3"
+             "cheetah|$figure|$hard|1" "cheetah|$figure|$hard|3"
+             "walker|sensor,vmail|consistency|1" "walker|$figure|$hard|1"
+             "walker|sensor,vmail|consistency|3" "walker|$figure|$hard|3")
+if ((plan)); then
+  for spec in "${tail_blocks[@]}"; do
+    IFS='|' read -r envs methods views seeds <<<"$spec"
+    block "$envs" "$methods" "$views" "$seeds"
+  done
+  exit 0
+fi
+echo "campaign: $(date -u +%FT%TZ) $lanes lanes over the remaining blocks: ${tail_blocks[*]}" >&2
+mkdir -p runs/main
+for ((i = 0; i < lanes; ++i)); do lane "${tail_blocks[@]}" & done
+wait
+report_main "$bin"
 echo "campaign: $(date -u +%FT%TZ) done" >&2

@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# scripts/campaign.sh's lanes over the blocks after seed 0, with a stand-in binary whose cells
+# take a moment: every cell runs exactly once, both lanes work, and a lane goes on to the next
+# block while the other still runs the last cell of the one before (no idle core at a block's
+# end). Exit 0 when all hold, 1 with the first failed check named.
+set -euo pipefail
+src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+t=$(mktemp -d)
+trap 'rm -rf "$t"' EXIT
+fail() { echo "campaign_lanes_test: $*" >&2; exit 1; }
+mkdir -p "$t/scripts" "$t/bin" "$t/results/tune" "$t/results/mi"
+cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$src/scripts/mi-sweeps.sh" "$src/scripts/tune-study.sh" "$t/scripts/"
+git -C "$t" init -q && git -C "$t" -c user.email=t@t -c user.name=t commit -q --allow-empty -m t
+# Shipped already, so the campaign skips them: the tune study and the six mi sweeps.
+for f in tune.csv defaults-seed1.csv best-seed1.csv; do echo shipped >"$t/results/tune/$f"; done
+echo "best: trial 1, objective 1: --set agent.eps0=0.1" >"$t/results/tune/best.txt"
+for e in cheetah walker; do for v in d a e; do echo shipped >"$t/results/mi/mi-$e-$v.csv"; done; done
+# The stand-in: `matrix --plan` lists envs x methods x views x seeds (a view set stands for two
+# views), a cell is done once its directory has `done`; `matrix` alone runs its todo cells
+# --jobs at a time, each as `matrix ... --cell K`, which claims the cell as
+# matrix does (exit 3 if held), logs start and end, and takes 0.1 s, but the first cell of the
+# first block after seed 0 waits (up to 30 s) until a cell of the next block has started, which
+# only a lane that moved on can do; seed-0 cells count as done. Anything else succeeds.
+cat >"$t/bin/sensorbench-fake" <<'FAKE'
+#!/usr/bin/env bash
+[[ $1 == matrix ]] || exit 0
+shift
+orig=("$@") envs= methods= views= seeds=1 cell=-1 plan=0 jobs=1
+while (($#)); do
+  case $1 in
+    --envs) envs=$2; shift ;; --methods) methods=$2; shift ;; --views) views=$2; shift ;;
+    --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --jobs) jobs=$2; shift ;; --plan) plan=1 ;;
+  esac
+  shift
+done
+[[ $views == consistency ]] && views=v1,v2
+[[ $views == d5a60e-20 ]] && views=hard
+k=0 rows=()
+for e in ${envs//,/ }; do for m in ${methods//,/ }; do for v in ${views//,/ }; do for ((s = 0; s < seeds; ++s)); do
+  d=runs/main/$e/$m/$v/seed$s
+  ((s == 0)) && mkdir -p "$d" && touch "$d/done"
+  state=todo; [[ -f $d/done ]] && state=done
+  [[ $state == todo && -f $d.claim ]] && ! flock -n "$d.claim" true && state=running
+  rows+=("$k	$e	$m	$v	$s	$state	$d"); k=$((k + 1))
+done; done; done; done
+if ((plan)); then printf 'cell\tenv\tmethod\tview\tseed\tstate\tdir\n'; printf '%s\n' "${rows[@]}"; exit 0; fi
+if ((cell < 0)); then  # matrix itself: its todo cells, --jobs at a time, until all have ended
+  printf '%s\n' "${rows[@]}" | awk -F'\t' '$6 == "todo" {print $1}' | xargs -r -P "$jobs" -I{} "$0" matrix "${orig[@]}" --cell {}
+  exit 0
+fi
+IFS=$'\t' read -r _ _ _ _ _ _ d <<<"${rows[$cell]}"
+mkdir -p "$(dirname "$d")"
+exec 8>"$d.claim"; flock -n 8 || exit 3
+[[ -f $d/done ]] && exit 0
+echo "start $d $PPID" >>events
+if [[ $d == runs/main/cheetah/vmail/d3a90e-45/seed1 ]]; then
+  for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/[a-z]*/v[12]/' events && break; sleep 0.1; done
+else
+  sleep 0.1
+fi
+touch "$d/done"
+echo "end $d" >>events
+FAKE
+chmod +x "$t/bin/sensorbench-fake"
+cd "$t"
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 2 >log 2>&1 || { cat log >&2; fail "the campaign exited non-zero"; }
+[[ -f events ]] || { cat log >&2; fail "no cell ran"; }
+expected=$(grep -c '^start' events)
+[[ $(grep '^start' events | awk '{print $2}' | sort | uniq -d | wc -l) -eq 0 ]] || fail "a cell ran twice: $(grep '^start' events | awk '{print $2}' | sort | uniq -d | head -1)"
+[[ $(grep -c '^end' events) -eq $expected ]] || fail "a started cell did not end"
+left=$(find runs/main -name seed[12] -type d | while read -r d; do [[ -f $d/done ]] || echo "$d"; done | head -1)
+[[ -z $left ]] || fail "cell $left was never run"
+[[ $(grep '^start' events | awk '{print $3}' | sort -u | wc -l) -eq 2 ]] || fail "the cells did not run in two lanes"
+# While the slow first cell (cheetah vmail d3a90e-45 seed 1) ran, the other lane finished its
+# block's cells and went on into the next block (cheetah sensor/vmail from the consistency views).
+slow_end=$(grep -n '^end runs/main/cheetah/vmail/d3a90e-45/seed1$' events | cut -d: -f1)
+first_next=$(grep -n '^start runs/main/cheetah/\(sensor\|vmail\)/v[12]/' events | head -1 | cut -d: -f1)
+[[ -n $slow_end && -n $first_next ]] || fail "the slow cell or the next block's cells did not run"
+((first_next < slow_end)) || fail "no lane started the next block while the slow cell ran (an idle lane)"
+echo "campaign_lanes_test: all checks hold ($expected cells)"
