@@ -7,17 +7,18 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 20):
+# In flight (after session 21):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in session 17) the campaign restores its finished
 #                    cells (and robustness evaluations) from results/ and rebuilds its pin in
 #                    /work/pin/ae41b3d (about 8 minutes on 2 cores). ae41b3d's training code
-#                    is 45375a6's but for agent.disc_input (off by default). At session 20's
-#                    end: cheetah's Table 1 done at seed 0, sensor from d1a120e-30 done with its
-#                    robustness evaluation, tune's 8 trials and its seed-1 check
-#                    (results/tune); in flight: vmail-as from d1a120e-30 (started 17:15
-#                    UTC), then vmail-as's robustness evaluation, then block a's seeds 1-2.
+#                    is 45375a6's but for agent.disc_input (off by default). At session 21's
+#                    end: cheetah's Table 1 done at seed 0, sensor and vmail-as from
+#                    d1a120e-30 done with their robustness evaluations, the tune study and both
+#                    its seed-1 checks (results/tune); in flight, as two lanes over the
+#                    remaining blocks: block a's seeds 1-2, V-MAIL from Expert first (started
+#                    18:52 UTC, about 50k at 19:12).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
