@@ -17,6 +17,8 @@
 #      point once more at seed 1 (defaults-seed1.csv, best-seed1.csv), the objective's
 #      seed-to-seed spread (scripts/tune-study.sh)
 #   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
+# After cheetah's seed 0 and the items beside it, each lane walks the remaining blocks in this
+# order one cell at a time, so no core idles at a block's end (`lane` below).
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell, --lanes cells at once, niced so builds and tests keep the machine usable.
@@ -197,11 +199,17 @@ fi
 restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 
+# ENVS METHODS VIEWS SEEDS: the matrix arguments of one block, into the caller's array `args`.
+block_args() {
+  args=(matrix --preset "$preset" --name main --runs runs --envs "$1" --methods "$2" --views "$3" --seeds "$4"
+        --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
+}
+
 # One block: matrix over envs x methods x views, seeds 0..N-1 (finished cells are skipped).
 block() {
-  local envs=$1 methods=$2 views=$3 seeds=$4
-  local args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views"
-              --seeds "$seeds" --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every" --jobs "$lanes" --threads 1 --quiet)
+  local envs=$1 methods=$2 views=$3 seeds=$4 args
+  block_args "$@"
+  args+=(--jobs "$lanes" --threads 1 --quiet)
   if ((plan)); then "$bin" "${args[@]}" --plan; return; fi
   echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
   nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2
@@ -261,11 +269,10 @@ extras() {
 # --jobs 2` per block, a 2-core-hour cell at a block's end left a core idle for up to 2 hours).
 # After each cell: ship and report, one lane at a time.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
-  local spec envs methods views seeds k state dir rc
+  local spec envs methods views seeds k state dir rc args
   for spec in "$@"; do
     IFS='|' read -r envs methods views seeds <<<"$spec"
-    local args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views"
-                --seeds "$seeds" --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
+    block_args "$envs" "$methods" "$views" "$seeds"
     # --plan: cell, env, method, view, seed, state, dir (one header line).
     while IFS=$'\t' read -r k _ _ _ _ state dir; do
       [[ $state == done || $state == running ]] && continue
@@ -273,7 +280,7 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
       nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads 1 --quiet >>"$dir/log.txt" 2>&1 || rc=$?
       ((rc == 3)) && continue  # another lane has it
       ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
-      { flock 9; ship; report_main "$bin" >/dev/null 2>&1; } 9>runs/main/.ship.lock
+      { flock 9; ship; report_main "$bin"; } 9>runs/main/.ship.lock
     done < <("$bin" "${args[@]}" --plan | tail -n +2)
   done
 }
