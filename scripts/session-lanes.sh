@@ -16,9 +16,9 @@
 #                    is 45375a6's but for agent.disc_input (off by default). At session 21's
 #                    end: cheetah's Table 1 done at seed 0, sensor and vmail-as from
 #                    d1a120e-30 done with their robustness evaluations, the tune study and both
-#                    its seed-1 checks (results/tune); in flight, as two lanes over the
-#                    remaining blocks: block a's seeds 1-2, V-MAIL from Expert first (started
-#                    18:52 UTC, about 50k at 19:12).
+#                    its seed-1 checks (results/tune), V-MAIL from Expert at seeds 1-2; in
+#                    flight, as two lanes over the remaining blocks: the rest of block a's
+#                    seeds 1-2, V-MAIL from Hard first (started 20:22 UTC).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
