@@ -34,7 +34,6 @@ while (($#)); do
   shift
 done
 [[ $views == consistency ]] && views=v1,v2
-[[ $views == d5a60e-20 ]] && views=hard
 k=0 rows=()
 for e in ${envs//,/ }; do for m in ${methods//,/ }; do for v in ${views//,/ }; do for ((s = 0; s < seeds; ++s)); do
   d=runs/main/$e/$m/$v/seed$s
@@ -65,11 +64,14 @@ chmod +x "$t/bin/sensorbench-fake"
 cd "$t"
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 2 >log 2>&1 || { cat log >&2; fail "the campaign exited non-zero"; }
 [[ -f events ]] || { cat log >&2; fail "no cell ran"; }
-expected=$(grep -c '^start' events)
+# The cells after seed 0 at seeds 1 and 2 (every seed-0 cell is done here): cheetah vmail from
+# 2 views (4), sensor and vmail from the 2 stand-in consistency views (8), the 5 figure methods
+# from Hard (10); walker the same but for the first block: 8 + 10.
+expected=40
+[[ $(grep '^start' events | awk '{print $2}' | sort -u | wc -l) -eq $expected ]] ||
+  fail "$(grep '^start' events | awk '{print $2}' | sort -u | wc -l) distinct cells ran, not $expected"
 [[ $(grep '^start' events | awk '{print $2}' | sort | uniq -d | wc -l) -eq 0 ]] || fail "a cell ran twice: $(grep '^start' events | awk '{print $2}' | sort | uniq -d | head -1)"
 [[ $(grep -c '^end' events) -eq $expected ]] || fail "a started cell did not end"
-left=$(find runs/main -name seed[12] -type d | while read -r d; do [[ -f $d/done ]] || echo "$d"; done | head -1)
-[[ -z $left ]] || fail "cell $left was never run"
 [[ $(grep '^start' events | awk '{print $3}' | sort -u | wc -l) -eq 2 ]] || fail "the cells did not run in two lanes"
 # While the slow first cell (cheetah vmail d3a90e-45 seed 1) ran, the other lane finished its
 # block's cells and went on into the next block (cheetah sensor/vmail from the consistency views).
