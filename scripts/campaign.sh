@@ -31,8 +31,9 @@
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
 #   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
-# After each block the finished cells' small files go to results/runs/main (scripts/ship-runs.sh),
-# their config.json and policy.pt to results/main/policies/<env>/<method>/<view>/seed<k>/, and
+# After each block (and each cell a lane runs) the finished cells' small files go to
+# results/runs/main (scripts/ship-runs.sh), their config.json and policy.pt to
+# results/main/policies/<env>/<method>/<view>/seed<k>/, and
 # `report --name main --runs runs --out results/main` rewrites results/main from the finished
 # cells. The report trains nothing, so it runs with this tree's build (build/sensorbench, for
 # the newest report code) where there is one, else the pinned binary; it prints which.
