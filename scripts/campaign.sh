@@ -36,7 +36,8 @@
 # results/main/policies/<env>/<method>/<view>/seed<k>/, and
 # `report --name main --runs runs --out results/main` rewrites results/main from the finished
 # cells. The report trains nothing, so it runs with this tree's build (build/sensorbench, for
-# the newest report code) where there is one, else the pinned binary; it prints which.
+# the newest report code; made at the start when missing), never with the pinned binary: a pin's
+# older report would rewrite results/main without the columns later commits added.
 # Walker's order puts both blocks' seed 0 first (issue 18's "done when" needs walker at one seed).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -90,6 +91,14 @@ for status in sorted(glob.glob("runs/tune/*/trial-*/status.json") + glob.glob("r
     except Exception:
         continue
     searches.setdefault(os.path.dirname(os.path.dirname(status)), []).append(s)
+old_tune = []  # a new machine's runs/ has no trials: keep the table they gave (shipped with results/main)
+if not searches and os.path.exists("results/main/progress.md"):
+    lines = open("results/main/progress.md").read().split("\n")
+    start = next((i for i, l in enumerate(lines) if l.startswith("| tune search")), None)
+    if start is not None:
+        old_tune = [l for l in lines[start:] if l.startswith("|")]
+if old_tune:
+    print("\n" + "\n".join(old_tune))
 if searches:
     print("\n| tune search | trials finished | unfinished trials (env steps) | core-hours |\n|---|---|---|---|")
     for name, trials in searches.items():
@@ -159,11 +168,10 @@ restore() {
   done
 }
 
-# The report of every finished cell so far (fallback: the binary given, i.e. the campaign's pin).
+# The report of every finished cell so far, with this tree's build only.
 report_main() {
-  local with=${1:-}
-  [[ -x $root/build/sensorbench ]] && with=$root/build/sensorbench
-  [[ -n $with ]] || { echo "campaign: no build/sensorbench to report with" >&2; return 1; }
+  local with=$root/build/sensorbench
+  [[ -x $with ]] || { echo "campaign: no build/sensorbench: report skipped (results/main unchanged)" >&2; return 0; }
   echo "campaign: $(date -u +%FT%TZ) report --name main with $with ($(git -C "$root" rev-parse --short HEAD) checked out)" >&2
   nice -n 5 "$with" report --name main --runs runs --out results/main || echo "campaign: the report failed" >&2
 }
@@ -197,6 +205,13 @@ if [[ ! -x $bin ]]; then
   nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
   mkdir -p "$bindir" && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
+# This tree's build, for the reports (session 22's fresh machine had none, and the pin's report
+# dropped results/main's late_* columns).
+if [[ ! -x build/sensorbench ]]; then
+  if ! { cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null && nice -n 5 cmake --build build -j 2 --target sensorbench; }; then
+    echo "campaign: building this tree failed: no reports until build/sensorbench exists" >&2
+  fi
+fi
 restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 
@@ -215,7 +230,7 @@ block() {
   echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
   nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2
   ship
-  report_main "$bin"
+  report_main
 }
 
 # Item 3: the tune study and its seed checks (scripts/tune-study.sh, resumable, each part
@@ -281,7 +296,7 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
       nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads 1 --quiet >>"$dir/log.txt" 2>&1 || rc=$?
       ((rc == 3)) && continue  # another lane has it
       ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
-      { flock 9; ship; report_main "$bin"; } 9>runs/main/.ship.lock
+      { flock 9; ship; report_main; } 9>runs/main/.ship.lock
     done < <("$bin" "${args[@]}" --plan | tail -n +2)
   done
 }
@@ -311,5 +326,5 @@ echo "campaign: $(date -u +%FT%TZ) $lanes lanes over the remaining blocks: ${tai
 mkdir -p runs/main
 for ((i = 0; i < lanes; ++i)); do lane "${tail_blocks[@]}" & done
 wait
-report_main "$bin"
+report_main
 echo "campaign: $(date -u +%FT%TZ) done" >&2

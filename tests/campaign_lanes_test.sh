@@ -2,7 +2,9 @@
 # scripts/campaign.sh's lanes over the blocks after seed 0, with a stand-in binary whose cells
 # take a moment: every cell runs exactly once, both lanes work, and a lane goes on to the next
 # block while the other still runs the last cell of the one before (no idle core at a block's
-# end). Exit 0 when all hold, 1 with the first failed check named.
+# end), and the pinned binary never writes the report (this tree has no build/ here: the pin's
+# older report would drop results/main's newer columns). Exit 0 when all hold, 1 with the first
+# failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -20,9 +22,11 @@ for e in cheetah walker; do for v in d a e; do echo shipped >"$t/results/mi/mi-$
 # --jobs at a time, each as `matrix ... --cell K`, which claims the cell as
 # matrix does (exit 3 if held), logs start and end, and takes 0.1 s, but the first cell of the
 # first block after seed 0 waits (up to 30 s) until a cell of the next block has started, which
-# only a lane that moved on can do; seed-0 cells count as done. Anything else succeeds.
+# only a lane that moved on can do; seed-0 cells count as done. A report is logged; anything
+# else succeeds.
 cat >"$t/bin/sensorbench-fake" <<'FAKE'
 #!/usr/bin/env bash
+[[ $1 == report ]] && echo "$*" >>pin-reports
 [[ $1 == matrix ]] || exit 0
 shift
 orig=("$@") envs= methods= views= seeds=1 cell=-1 plan=0 jobs=1
@@ -79,4 +83,6 @@ slow_end=$(grep -n '^end runs/main/cheetah/vmail/d3a90e-45/seed1$' events | cut 
 first_next=$(grep -n '^start runs/main/cheetah/\(sensor\|vmail\)/v[12]/' events | head -1 | cut -d: -f1)
 [[ -n $slow_end && -n $first_next ]] || fail "the slow cell or the next block's cells did not run"
 ((first_next < slow_end)) || fail "no lane started the next block while the slow cell ran (an idle lane)"
+[[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
+grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"

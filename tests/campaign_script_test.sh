@@ -7,7 +7,8 @@
 #     evaluation) and results/main/policies; an unfinished one does not; a shipped policy is
 #     never overwritten;
 #   - robustness evaluations: a shipped one comes back to runs/, a live one is shipped;
-#   - the report runs with build/sensorbench and the progress table lists every cell.
+#   - the report runs with build/sensorbench and the progress table lists every cell;
+#   - the progress table's tune rows, read from runs/tune, survive a new machine without it.
 # Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -56,6 +57,10 @@ echo shipped-episodes >results/runs/$rob/sensor/d1a120e-30/seed0/d5a60e-20/episo
 echo live-episodes >runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/episodes.csv
 echo live-camera >runs/$rob/vmail-as/d1a120e-30/seed0/d1a120e-30/camera.csv
 
+# The progress table a machine with runs/tune wrote before (this one has no tune trials).
+mkdir -p results/main
+printf '# old\n\n| cell | seeds done | env steps (per seed) | core-hours |\n|---|---|---|---|\n\n| tune search | trials finished | unfinished trials (env steps) | core-hours |\n|---|---|---|---|\n| runs/tune/sensor-cheetah-d1a120e-30 | 7 | - | 2.38 |\n' >results/main/progress.md
+
 scripts/campaign.sh --report >"$t/out.log" 2>&1 || { cat "$t/out.log" >&2; fail "--report exited non-zero"; }
 
 r=runs/main/cheetah/sensor/d3a90e-45/seed0
@@ -84,4 +89,5 @@ p=results/main/progress.md
 for c in "cheetah sensor d3a90e-45 | 1 (seed0)" "cheetah sensor d5a60e-20 | 1 (seed0)" "cheetah vmail d5a60e-20 | 0 (-) | seed0: 98000" "cheetah vmail d3a90e-45 | 0 (-) | seed0: 42000"; do
   grep -qF "| $c" "$p" || fail "progress.md lacks the row '$c'"
 done
+grep -qF '| runs/tune/sensor-cheetah-d1a120e-30 | 7 | - | 2.38 |' "$p" || fail "progress.md lost the tune rows that runs/ no longer has"
 echo "campaign_script_test: all checks hold"
