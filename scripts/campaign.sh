@@ -2,8 +2,9 @@
 # The campaign of issue 18: the paper's comparison at 300k env steps, three seeds, as `matrix`
 # blocks under runs/main (what `sensorbench report --name main` reads), in this order, each block
 # first for seed 0, then for seeds 1-2:
-#   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1; vmail from Expert
-#      and Hard first)
+#   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1), the goal's cells
+#      first: vmail from Expert and Hard, sensor from Hard, Easy and Medium, vmail from Medium,
+#      then sensor from Expert and vmail from Easy (`table_blocks`)
 #   b. cheetah from Hard (d5a60e-20): vmail-as, dadac-as, tpil, disentangail, bc (main figure)
 #   c. walker: a. again;  d. walker: b. again
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
@@ -302,6 +303,13 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
 }
 
 hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
+# ENV SEEDS: Table 1's cells as lane blocks in the goal's order (issue 18 item 7), so that its
+# rows get their seeds first: V-MAIL from Expert (every return ratio divides by it) and Hard,
+# SENSOR from Hard, Easy and Medium, V-MAIL from Medium; then the rest (a block skips what an
+# earlier one finished).
+table_blocks() {
+  echo "$1|vmail|d3a90e-45,$hard|$2" "$1|sensor|$hard,d3a80e-30,d4a80e-30|$2" "$1|vmail|d4a80e-30|$2" "$1|sensor,vmail|consistency|$2"
+}
 # Seed 0 of cheetah's blocks first, with the mi sweeps and the extras between them.
 # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it (the
 # <= 0.35 claim); then the rest of Table 1.
@@ -311,10 +319,10 @@ block cheetah vmail "d3a90e-45,$hard" 1
 mi_sweeps
 block cheetah sensor,vmail consistency 1
 extras
-tail_blocks=("cheetah|vmail|d3a90e-45,$hard|3" "cheetah|sensor,vmail|consistency|3"
-             "cheetah|$figure|$hard|1" "cheetah|$figure|$hard|3"
-             "walker|sensor,vmail|consistency|1" "walker|$figure|$hard|1"
-             "walker|sensor,vmail|consistency|3" "walker|$figure|$hard|3")
+# shellcheck disable=SC2207  # the specs have no spaces
+tail_blocks=($(table_blocks cheetah 3) "cheetah|$figure|$hard|1" "cheetah|$figure|$hard|3"
+             $(table_blocks walker 1) "walker|$figure|$hard|1"
+             $(table_blocks walker 3) "walker|$figure|$hard|3")
 if ((plan)); then
   for spec in "${tail_blocks[@]}"; do
     IFS='|' read -r envs methods views seeds <<<"$spec"

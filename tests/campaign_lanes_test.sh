@@ -37,7 +37,7 @@ while (($#)); do
   esac
   shift
 done
-[[ $views == consistency ]] && views=v1,v2
+[[ $views == consistency ]] && views=d3a90e-45,d3a80e-30,d4a80e-30,d5a60e-20
 k=0 rows=()
 for e in ${envs//,/ }; do for m in ${methods//,/ }; do for v in ${views//,/ }; do for ((s = 0; s < seeds; ++s)); do
   d=runs/main/$e/$m/$v/seed$s
@@ -57,7 +57,7 @@ exec 8>"$d.claim"; flock -n 8 || exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
 if [[ $d == runs/main/cheetah/vmail/d3a90e-45/seed1 ]]; then
-  for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/[a-z]*/v[12]/' events && break; sleep 0.1; done
+  for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/sensor/' events && break; sleep 0.1; done
 else
   sleep 0.1
 fi
@@ -68,21 +68,25 @@ chmod +x "$t/bin/sensorbench-fake"
 cd "$t"
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 2 >log 2>&1 || { cat log >&2; fail "the campaign exited non-zero"; }
 [[ -f events ]] || { cat log >&2; fail "no cell ran"; }
-# The cells after seed 0 at seeds 1 and 2 (every seed-0 cell is done here): cheetah vmail from
-# 2 views (4), sensor and vmail from the 2 stand-in consistency views (8), the 5 figure methods
-# from Hard (10); walker the same but for the first block: 8 + 10.
-expected=40
+# The cells after seed 0 at seeds 1 and 2 (every seed-0 cell is done here): on each env sensor
+# and vmail from the 4 consistency views (16) and the 5 figure methods from Hard (10); cheetah's
+# vmail from Expert and Hard among them run first, as the first block.
+expected=52
 [[ $(grep '^start' events | awk '{print $2}' | sort -u | wc -l) -eq $expected ]] ||
   fail "$(grep '^start' events | awk '{print $2}' | sort -u | wc -l) distinct cells ran, not $expected"
 [[ $(grep '^start' events | awk '{print $2}' | sort | uniq -d | wc -l) -eq 0 ]] || fail "a cell ran twice: $(grep '^start' events | awk '{print $2}' | sort | uniq -d | head -1)"
 [[ $(grep -c '^end' events) -eq $expected ]] || fail "a started cell did not end"
 [[ $(grep '^start' events | awk '{print $3}' | sort -u | wc -l) -eq 2 ]] || fail "the cells did not run in two lanes"
 # While the slow first cell (cheetah vmail d3a90e-45 seed 1) ran, the other lane finished its
-# block's cells and went on into the next block (cheetah sensor/vmail from the consistency views).
+# block's cells and went on into the next block (cheetah sensor from Hard, Easy and Medium).
 slow_end=$(grep -n '^end runs/main/cheetah/vmail/d3a90e-45/seed1$' events | cut -d: -f1)
-first_next=$(grep -n '^start runs/main/cheetah/\(sensor\|vmail\)/v[12]/' events | head -1 | cut -d: -f1)
+first_next=$(grep -n '^start runs/main/cheetah/sensor/' events | head -1 | cut -d: -f1)
 [[ -n $slow_end && -n $first_next ]] || fail "the slow cell or the next block's cells did not run"
 ((first_next < slow_end)) || fail "no lane started the next block while the slow cell ran (an idle lane)"
+# Table 1 in the goal's order: SENSOR from Expert only after SENSOR from Hard, Easy and Medium.
+last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/' events | tail -1 | cut -d: -f1)
+first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/' events | head -1 | cut -d: -f1)
+[[ -n $last_goal && -n $first_expert ]] && ((first_expert > last_goal)) || fail "SENSOR from Expert started before the goal's SENSOR cells"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"
