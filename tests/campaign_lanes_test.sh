@@ -2,9 +2,9 @@
 # scripts/campaign.sh's lanes over the blocks after seed 0, with a stand-in binary whose cells
 # take a moment: every cell runs exactly once, both lanes work, and a lane goes on to the next
 # block while the other still runs the last cell of the one before (no idle core at a block's
-# end), and the pinned binary never writes the report (this tree has no build/ here: the pin's
-# older report would drop results/main's newer columns). Exit 0 when all hold, 1 with the first
-# failed check named.
+# end), Table 1's cells come in the goal's order, and the pinned binary never writes the report
+# (this tree has no build/ here: the pin's older report would drop results/main's newer
+# columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
