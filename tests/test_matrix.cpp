@@ -102,8 +102,24 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   EXPECT_EQ(write_report(r), 8);
   ReportRequest r2{runs, "t", runs / "report2", false};
   write_report(r2);
-  for (const char* f : {"final.csv", "curves.csv", "consistency.csv"}) EXPECT_EQ(slurp(runs / "report1" / f), slurp(runs / "report2" / f)) << f;
+  for (const char* f : {"final.csv", "seeds.csv", "curves.csv", "consistency.csv"}) EXPECT_EQ(slurp(runs / "report1" / f), slurp(runs / "report2" / f)) << f;
   const auto final_rows = read_csv(runs / "report1" / "final.csv");
+  // seeds.csv: one row per cell, its own last evaluation, in final.csv's order.
+  const auto seed_rows = read_csv(runs / "report1" / "seeds.csv");
+  ASSERT_EQ(seed_rows.size(), 9u);  // header + 8 cells
+  const auto cells = expand_cells(s);
+  for (std::size_t i = 1; i < seed_rows.size(); ++i) {
+    const auto& row = seed_rows[i];
+    const auto cell = std::find_if(cells.begin(), cells.end(), [&](const auto& c) {
+      return c.env == row[0] && c.view == row[2] && std::to_string(c.seed) == row[3];
+    });
+    ASSERT_NE(cell, cells.end()) << i;
+    const auto evals = read_csv(cell->dir / "eval.csv");
+    EXPECT_EQ(row[4], evals.back()[0]) << i;                                      // env_step
+    EXPECT_NEAR(std::stod(row[5]), std::stod(evals.back()[2]), 1e-4) << i;        // return_mean
+    EXPECT_EQ(row[0], final_rows[1 + (i - 1) / 2][0]) << i;                       // env, in final.csv's order
+    EXPECT_EQ(row[2], final_rows[1 + (i - 1) / 2][2]) << i;                       // view
+  }
   ASSERT_EQ(final_rows.size(), 5u);  // header + 2 envs x 2 views, seeds pooled
   const std::vector<std::string> lead = {"env", "method", "view", "seeds", "env_steps", "return_mean", "return_std", "normalized_mean",
                                          "view_error_start", "view_error_final"};

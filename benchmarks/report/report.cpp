@@ -213,6 +213,22 @@ void write_final_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   write_file_atomic(out / "final.csv", s.str());
 }
 
+// One row per finished run, in final.csv's order: what final.csv pools over seeds, seed by seed,
+// so that a seed's return is read off a report file rather than its eval.csv.
+void write_seeds_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
+  std::ostringstream s;
+  s << "env,method,view,seed,env_steps,return_mean,return_std,episodes,view_error_start,view_error_final,late_from_step,late_evals,"
+       "late_return_mean\n";
+  for (const auto& r : runs) {
+    const auto& x = r.evals.back();
+    const auto late = late_returns(r);
+    s << r.env << ',' << r.method << ',' << r.view << ',' << r.seed << ',' << x.env_step << ',' << f4(x.return_mean) << ',' << f4(x.return_std)
+      << ',' << x.episodes << ',' << f4(x.view_error_start) << ',' << f4(x.view_error_final) << ',' << late_from_step(r) << ',' << late.size()
+      << ',' << f4(mean_skipping_nan(late)) << '\n';
+  }
+  write_file_atomic(out / "seeds.csv", s.str());
+}
+
 void write_curves_csv(const std::vector<RunRecord>& runs, const fs::path& out) {
   std::ostringstream s;
   s << "env,method,view,env_step,seeds,return_mean,return_std,view_error_final,iqm,iqm_ci_low,iqm_ci_high\n";
@@ -571,6 +587,7 @@ int write_report(const ReportRequest& req) {
   const std::vector<RunRecord> runs = find_finished_runs(root, &skipped);
   fs::create_directories(out);
   write_final_csv(runs, out);
+  write_seeds_csv(runs, out);
   write_curves_csv(runs, out);
   write_consistency_csv(runs, out);
   const fs::path published_curves = source_dir() / "benchmarks" / "report" / "published_curves.csv";

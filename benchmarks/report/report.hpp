@@ -1,4 +1,4 @@
-// Comparison reports regenerated from run directories only: final.csv, curves.csv,
+// Comparison reports regenerated from run directories only: final.csv, seeds.csv, curves.csv,
 // consistency.csv (beside the paper's Table 1), the ablation and robustness tables, and figures.
 #pragma once
 
