@@ -206,8 +206,7 @@ if [[ ! -x $bin ]]; then
   nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
   mkdir -p "$bindir" && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
-# This tree's build, for the reports (session 22's fresh machine had none, and the pin's report
-# dropped results/main's late_* columns).
+# This tree's build, which the reports need (see the header).
 if [[ ! -x build/sensorbench ]]; then
   if ! { cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null && nice -n 5 cmake --build build -j 2 --target sensorbench; }; then
     echo "campaign: building this tree failed: no reports until build/sensorbench exists" >&2

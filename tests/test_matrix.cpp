@@ -104,6 +104,7 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
   write_report(r2);
   for (const char* f : {"final.csv", "seeds.csv", "curves.csv", "consistency.csv"}) EXPECT_EQ(slurp(runs / "report1" / f), slurp(runs / "report2" / f)) << f;
   const auto final_rows = read_csv(runs / "report1" / "final.csv");
+  ASSERT_EQ(final_rows.size(), 5u);  // header + 2 envs x 2 views, seeds pooled
   // seeds.csv: one row per cell, its own last evaluation, in final.csv's order.
   const auto seed_rows = read_csv(runs / "report1" / "seeds.csv");
   ASSERT_EQ(seed_rows.size(), 9u);  // header + 8 cells
@@ -120,7 +121,6 @@ TEST(Matrix, RunsSkipsFinishedCellsAndReportsAreByteIdentical) {
     EXPECT_EQ(row[0], final_rows[1 + (i - 1) / 2][0]) << i;                       // env, in final.csv's order
     EXPECT_EQ(row[2], final_rows[1 + (i - 1) / 2][2]) << i;                       // view
   }
-  ASSERT_EQ(final_rows.size(), 5u);  // header + 2 envs x 2 views, seeds pooled
   const std::vector<std::string> lead = {"env", "method", "view", "seeds", "env_steps", "return_mean", "return_std", "normalized_mean",
                                          "view_error_start", "view_error_final"};
   EXPECT_EQ(std::vector<std::string>(final_rows[0].begin(), final_rows[0].begin() + 10), lead);
