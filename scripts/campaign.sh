@@ -169,10 +169,18 @@ restore() {
   done
 }
 
-# The report of every finished cell so far, with this tree's build only.
+# The report of every finished cell so far, with this tree's build only, and only when that
+# build is current: a build older than the checked-out sources would rewrite results/main with
+# the report code they replaced. Current means its commit (`--version`) has the same sources
+# as HEAD (tests and scripts aside); a build with uncommitted changes counts as its commit.
 report_main() {
-  local with=$root/build/sensorbench
+  local with=$root/build/sensorbench built
   [[ -x $with ]] || { echo "campaign: no build/sensorbench: report skipped (results/main unchanged)" >&2; return 0; }
+  built=$("$with" --version 2>/dev/null | head -n 1 | awk '{print $2}') built=${built%-dirty}
+  if ! git -C "$root" diff --quiet "$built" HEAD -- sim agents baselines benchmarks CMakeLists.txt 2>/dev/null; then
+    echo "campaign: build/sensorbench (${built:-no version}) is older than the sources at $(git -C "$root" rev-parse --short HEAD): report skipped (results/main unchanged); rebuild it with cmake --build build --target sensorbench" >&2
+    return 0
+  fi
   echo "campaign: $(date -u +%FT%TZ) report --name main with $with ($(git -C "$root" rev-parse --short HEAD) checked out)" >&2
   nice -n 5 "$with" report --name main --runs runs --out results/main || echo "campaign: the report failed" >&2
 }

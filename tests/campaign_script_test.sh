@@ -7,7 +7,8 @@
 #     evaluation) and results/main/policies; an unfinished one does not; a shipped policy is
 #     never overwritten;
 #   - robustness evaluations: a shipped one comes back to runs/, a live one is shipped;
-#   - the report runs with build/sensorbench and the progress table lists every cell;
+#   - the report runs with build/sensorbench and the progress table lists every cell; a build
+#     older than the sources (tests aside) is not used for the report;
 #   - the progress table's tune rows, read from runs/tune, survive a new machine without it.
 # Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
@@ -19,8 +20,10 @@ fail() { echo "campaign_script_test: $*" >&2; exit 1; }
 mkdir -p "$t/scripts" "$t/build"
 cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$t/scripts/"
 git -C "$t" init -q && git -C "$t" -c user.email=t@t -c user.name=t commit -q --allow-empty -m t
-# The report stands in for the real one: it records its arguments.
-printf '#!/usr/bin/env bash\necho "$@" >"%s/report.args"\n' "$t" >"$t/build/sensorbench"
+# The report stands in for the real one: it records its arguments, and --version names the
+# commit in build.commit (the build's commit: HEAD's, with a dirty tree).
+printf '#!/usr/bin/env bash\n[[ $1 == --version ]] && { echo "sensorbench $(cat %s/build.commit)"; exit 0; }\necho "$@" >"%s/report.args"\n' "$t" "$t" >"$t/build/sensorbench"
+echo "$(git -C "$t" rev-parse --short HEAD)-dirty" >"$t/build.commit"
 chmod +x "$t/build/sensorbench"
 
 cell() {  # DIR STATE STEPS: a run directory's small files
@@ -90,4 +93,17 @@ for c in "cheetah sensor d3a90e-45 | 1 (seed0)" "cheetah sensor d5a60e-20 | 1 (s
   grep -qF "| $c" "$p" || fail "progress.md lacks the row '$c'"
 done
 grep -qF '| runs/tune/sensor-cheetah-d1a120e-30 | 7 | - | 2.38 |' "$p" || fail "progress.md lost the tune rows that runs/ no longer has"
+
+# A build older than the sources would rewrite results/main with the report code they replaced:
+# the report is skipped, and says why. A commit that changes only tests leaves the build current.
+commit() { git add "$1" && git -c user.email=t@t -c user.name=t commit -q -m "$1"; }
+mkdir -p benchmarks/report tests && echo new-report-code >benchmarks/report/report.cpp && commit benchmarks/report/report.cpp
+rm -f report.args
+scripts/campaign.sh --report >"$t/stale.log" 2>&1 || { cat "$t/stale.log" >&2; fail "--report exited non-zero with a stale build"; }
+[[ ! -e report.args ]] || fail "the report ran with a build older than the sources"
+grep -q 'is older than the sources.*report skipped' "$t/stale.log" || fail "the campaign did not say that it skipped the stale build's report"
+git rev-parse --short HEAD >"$t/build.commit"
+echo new-test >tests/test_report.cpp && commit tests/test_report.cpp
+scripts/campaign.sh --report >"$t/current.log" 2>&1 || fail "--report exited non-zero with a current build"
+[[ -e report.args ]] || fail "the report did not run with a build whose sources match HEAD's (only tests changed)"
 echo "campaign_script_test: all checks hold"
