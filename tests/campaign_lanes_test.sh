@@ -87,6 +87,13 @@ first_next=$(grep -n '^start runs/main/cheetah/sensor/' events | head -1 | cut -
 last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/' events | tail -1 | cut -d: -f1)
 first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/' events | head -1 | cut -d: -f1)
 [[ -n $last_goal && -n $first_expert ]] && ((first_expert > last_goal)) || fail "SENSOR from Expert started before the goal's SENSOR cells"
+# V-MAIL from Medium (shorter cells) before SENSOR from Easy and Medium, after SENSOR from Hard.
+first_vmail_medium=$(grep -n '^start runs/main/cheetah/vmail/d4a80e-30/' events | head -1 | cut -d: -f1)
+first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d\(3a80e-30\|4a80e-30\)/' events | head -1 | cut -d: -f1)
+first_sensor_hard=$(grep -n '^start runs/main/cheetah/sensor/d5a60e-20/' events | head -1 | cut -d: -f1)
+[[ -n $first_vmail_medium && -n $first_sensor_easy && -n $first_sensor_hard ]] &&
+  ((first_sensor_hard < first_vmail_medium && first_vmail_medium < first_sensor_easy)) ||
+  fail "Table 1's seeds 1-2 did not start in the order SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy and Medium"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"
