@@ -262,7 +262,8 @@ TEST(Report, CalibrationRowOfARenamedRunFollowsItsTrainedMethod) {
 // goal.csv: each claim of issue 18's goal as a ratio with its bootstrap interval (with 2+ seeds
 // in every group), judged on the point value and on the whole interval; one seed gives no
 // interval, missing runs keep their row and are named; V-MAIL from the expert view is held
-// against the published dreamer curve interpolated at its steps.
+// against the published dreamer curve interpolated at its steps; SENSOR against V-MAIL from the
+// same view must exceed 1 (">", its interval judged on its low end).
 TEST(Report, GoalTableJudgesEachClaimWithItsInterval) {
   const fs::path dir = fresh_dir("goal");
   fs::create_directories(dir);
@@ -282,8 +283,9 @@ TEST(Report, GoalTableJudgesEachClaimWithItsInterval) {
   const std::vector<RunRecord> runs = {run("vmail", "d3a90e-45", {100, 100}),       run("vmail", "d3a90e-45", {200, 200}),
                                        run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.01, 90), run("sensor", "d3a80e-30", {150, 150}, 0.25, 0.05),
                                        run("sensor", "d4a80e-30", {60}, 0.3, 0.015),  run("vmail", "d4a80e-30", {30}),
-                                       run("vmail", "d4a80e-30", {30}),               run("bc", "d5a60e-20", {1})};
-  ASSERT_EQ(write_goal_report(runs, dir / "published.in", dir), 9);
+                                       run("vmail", "d4a80e-30", {30}),               run("vmail", "d3a80e-30", {100, 100}),
+                                       run("vmail", "d3a80e-30", {50, 50}),           run("bc", "d5a60e-20", {1})};
+  ASSERT_EQ(write_goal_report(runs, dir / "published.in", dir), 12);
   EXPECT_EQ(slurp(dir / "goal.csv"),
             "env,claim,subject,reference,comparison,target,seeds,reference_seeds,env_steps,value,ci_low,ci_high,met,ci_clears,note,late_value\n"
             "cheetah,sensor_return_ratio,sensor d3a80e-30 (Easy),vmail d3a90e-45 (Expert),>=,0.8500,2,2,100000,1.0000,0.7500,1.5000,1,0,"
@@ -298,7 +300,15 @@ TEST(Report, GoalTableJudgesEachClaimWithItsInterval) {
             "cheetah,sensor_camera_error_ratio,sensor d4a80e-30 (Medium),its start error,<,0.1000,1,1,100000,0.0500,,,1,,no interval: 1 seed,\n"
             "cheetah,sensor_camera_error_ratio,sensor d5a60e-20 (Hard),its start error,<,0.1000,0,0,,,,,,,missing: sensor d5a60e-20 (Hard),\n"
             "cheetah,vmail_vs_dreamer_v1,vmail d3a90e-45 (Expert),Dreamer v1: paper A,>=,0.7000,2,0,100000,1.0000,0.6667,1.3333,1,0,"
-            "95% stratified bootstrap over the seeds; published mean 150.0000 interpolated at 100000,\n");
+            "95% stratified bootstrap over the seeds; published mean 150.0000 interpolated at 100000,\n"
+            // SENSOR from Easy (150 every resample) over V-MAIL from Easy (its seeds' means 100 and
+            // 50: a resample's mean is 100, 75 or 50, each draw about 1/4, 1/2, 1/4): 2.0 [1.5, 3.0];
+            // over the last third (90, 150, 150) / (100, 50).
+            "cheetah,sensor_over_vmail,sensor d3a80e-30 (Easy),vmail d3a80e-30 (Easy),>,1.0000,2,2,100000,2.0000,1.5000,3.0000,1,1,"
+            "95% stratified bootstrap over the seeds,1.7333\n"
+            "cheetah,sensor_over_vmail,sensor d4a80e-30 (Medium),vmail d4a80e-30 (Medium),>,1.0000,1,2,100000,2.0000,,,1,,no interval: 1 seed in a group,2.0000\n"
+            "cheetah,sensor_over_vmail,sensor d5a60e-20 (Hard),vmail d5a60e-20 (Hard),>,1.0000,0,0,,,,,,,"
+            "missing: sensor d5a60e-20 (Hard) and vmail d5a60e-20 (Hard),\n");
   EXPECT_EQ(write_goal_report({runs.back()}, dir / "published.in", dir / "none"), 0);  // no sensor or vmail run: no file
   EXPECT_FALSE(fs::exists(dir / "none"));
   fs::remove_all(dir);

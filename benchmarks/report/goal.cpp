@@ -90,6 +90,7 @@ std::string field(std::string s) {
 bool holds(double x, const std::string& comparison, double target) {
   if (std::isnan(x)) return false;
   if (comparison == ">=") return x >= target;
+  if (comparison == ">") return x > target;
   if (comparison == "<=") return x <= target;
   return x < target;
 }
@@ -189,9 +190,13 @@ int write_goal_report(const std::vector<RunRecord>& runs, const fs::path& publis
       rows.push_back(return_ratio("vmail_return_ratio", group_of(runs, env, "vmail", label), vmail_expert, "<=", 0.35));
     for (const char* label : {"easy", "medium", "hard"}) rows.push_back(camera_ratio(group_of(runs, env, "sensor", label)));
     rows.push_back(versus_published(vmail_expert, curves, env));
+    // Not a target of the issue's, but the paper's contrast in Table 1, so that README's claim
+    // "SENSOR beats V-MAIL from a shifted view" has an interval too.
+    for (const char* label : {"easy", "medium", "hard"})
+      rows.push_back(return_ratio("sensor_over_vmail", group_of(runs, env, "sensor", label), group_of(runs, env, "vmail", label), ">", 1.0));
     for (const Row& r : rows) {
       const bool measured = !std::isnan(r.value);
-      const bool clears = r.has_interval && (r.comparison == ">=" ? holds(r.ci.low, r.comparison, r.target) : holds(r.ci.high, r.comparison, r.target));
+      const bool clears = r.has_interval && (r.comparison[0] == '>' ? holds(r.ci.low, r.comparison, r.target) : holds(r.ci.high, r.comparison, r.target));
       csv += env + "," + r.claim + "," + field(r.subject) + "," + field(r.reference) + "," + r.comparison + "," + f4(r.target) + "," + std::to_string(r.seeds) + "," +
              std::to_string(r.reference_seeds) + "," + (measured ? std::to_string(r.env_steps) : "") + "," + f4(r.value) + "," +
              (r.has_interval ? f4(r.ci.low) : "") + "," + (r.has_interval ? f4(r.ci.high) : "") + "," +

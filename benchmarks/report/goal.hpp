@@ -7,6 +7,8 @@
 //                              from Easy, Medium, Hard                                  <  0.10
 //   vmail_vs_dreamer_v1        V-MAIL from Expert over Dreamer v1's published return at
 //                              the same env steps (benchmarks/report/published_curves.csv) >= 0.70
+//   sensor_over_vmail          SENSOR over V-MAIL from the same view, Easy, Medium, Hard >  1.0
+//                              (not one of the targets: the paper's Table 1 contrast)
 // A return ratio divides the means over seeds x final-eval episodes (the paper's statistic);
 // a camera ratio is the mean over seeds of each seed's final/start error. The interval is a 95%
 // stratified bootstrap (each group's seeds resampled apart, each with all its episodes; fixed
