@@ -315,7 +315,7 @@ hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
 # SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy and Medium; then the rest (a block
 # skips what an earlier one finished). V-MAIL from Medium comes before SENSOR's two: its cells
 # (1.2-1.6 core-hours) finish within what is left of a session after SENSOR from Hard, where
-# SENSOR's (2.2) would not, and a new machine keeps only finished cells.
+# SENSOR's (1.7-2.2) would not, and a new machine keeps only finished cells.
 table_blocks() {
   echo "$1|vmail|d3a90e-45,$hard|$2" "$1|sensor|$hard|$2" "$1|vmail|d4a80e-30|$2" "$1|sensor|d3a80e-30,d4a80e-30|$2" "$1|sensor,vmail|consistency|$2"
 }
