@@ -84,6 +84,11 @@ for (env, method, view), seeds in cells.items():
     steps = ", ".join(f"{k}: {v[1]}" for k, v in sorted(seeds.items()))
     hours = sum(v[2] for v in seeds.values()) / 3600
     print(f"| {env} {method} {view} | {len(done)} ({', '.join(done) or '-'}) | {steps} | {hours:.2f} |")
+# The totals README quotes, so that nobody adds the rows up by hand.
+runs = [v for seeds in cells.values() for v in seeds.values()]
+finished = [v for v in runs if v[0] == "finished"]
+print(f"\nFinished: {len(finished)} runs (cell x seed), {sum(v[2] for v in finished) / 3600:.1f} core-hours; "
+      f"unfinished: {len(runs) - len(finished)}, {sum(v[2] for v in runs if v[0] != 'finished') / 3600:.1f} core-hours so far.")
 # item 3's tuning trials (runs/tune/<method>-<env>-<view>/trial-<hash>), one row per search
 searches = collections.OrderedDict()
 for status in sorted(glob.glob("runs/tune/*/trial-*/status.json") + glob.glob("runs/tune-*seed1/tune/*/trial-*/status.json")):

@@ -9,7 +9,8 @@
 #   - robustness evaluations: a shipped one comes back to runs/, a live one is shipped;
 #   - the report runs with build/sensorbench and the progress table lists every cell; a build
 #     older than the sources (tests aside) is not used for the report;
-#   - the progress table's tune rows, read from runs/tune, survive a new machine without it.
+#   - the progress table's totals; its tune rows, read from runs/tune, survive a new machine
+#     without it.
 # Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -93,6 +94,8 @@ for c in "cheetah sensor d3a90e-45 | 1 (seed0)" "cheetah sensor d5a60e-20 | 1 (s
   grep -qF "| $c" "$p" || fail "progress.md lacks the row '$c'"
 done
 grep -qF '| runs/tune/sensor-cheetah-d1a120e-30 | 7 | - | 2.38 |' "$p" || fail "progress.md lost the tune rows that runs/ no longer has"
+# Three finished runs and two unfinished, an hour of CPU each.
+grep -qF 'Finished: 3 runs (cell x seed), 3.0 core-hours; unfinished: 2, 2.0 core-hours so far.' "$p" || fail "progress.md lacks the right totals: $(grep Finished "$p")"
 
 # A build older than the sources would rewrite results/main with the report code they replaced:
 # the report is skipped, and says why. A commit that changes only tests leaves the build current.
