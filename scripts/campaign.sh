@@ -176,8 +176,9 @@ restore() {
 
 # The report of every finished cell so far, with this tree's build only, and only when that
 # build is current: a build older than the checked-out sources would rewrite results/main with
-# the report code they replaced. Current means its commit (`--version`) has the same sources
-# as HEAD (tests and scripts aside); a build with uncommitted changes counts as its commit.
+# the report code they replaced. Current means its commit (`--version`) has HEAD's sim/,
+# agents/, baselines/, benchmarks/ and CMakeLists.txt; a build with uncommitted changes counts
+# as its commit.
 report_main() {
   local with=$root/build/sensorbench built
   [[ -x $with ]] || { echo "campaign: no build/sensorbench: report skipped (results/main unchanged)" >&2; return 0; }

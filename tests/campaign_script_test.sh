@@ -20,7 +20,8 @@ fail() { echo "campaign_script_test: $*" >&2; exit 1; }
 
 mkdir -p "$t/scripts" "$t/build"
 cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$t/scripts/"
-git -C "$t" init -q && git -C "$t" -c user.email=t@t -c user.name=t commit -q --allow-empty -m t
+commit() { git -C "$t" -c user.email=t@t -c user.name=t commit -q "$@"; }  # the test repo's commits
+git -C "$t" init -q && commit --allow-empty -m t
 # The report stands in for the real one: it records its arguments, and --version names the
 # commit in build.commit (the build's commit: HEAD's, with a dirty tree).
 printf '#!/usr/bin/env bash\n[[ $1 == --version ]] && { echo "sensorbench $(cat %s/build.commit)"; exit 0; }\necho "$@" >"%s/report.args"\n' "$t" "$t" >"$t/build/sensorbench"
@@ -99,14 +100,13 @@ grep -qF 'Finished: 3 runs (cell x seed), 3.0 core-hours; unfinished: 2, 2.0 cor
 
 # A build older than the sources would rewrite results/main with the report code they replaced:
 # the report is skipped, and says why. A commit that changes only tests leaves the build current.
-commit() { git add "$1" && git -c user.email=t@t -c user.name=t commit -q -m "$1"; }
-mkdir -p benchmarks/report tests && echo new-report-code >benchmarks/report/report.cpp && commit benchmarks/report/report.cpp
+mkdir -p benchmarks/report tests && echo new-report-code >benchmarks/report/report.cpp && git add benchmarks/report/report.cpp && commit -m report
 rm -f report.args
 scripts/campaign.sh --report >"$t/stale.log" 2>&1 || { cat "$t/stale.log" >&2; fail "--report exited non-zero with a stale build"; }
 [[ ! -e report.args ]] || fail "the report ran with a build older than the sources"
 grep -q 'is older than the sources.*report skipped' "$t/stale.log" || fail "the campaign did not say that it skipped the stale build's report"
 git rev-parse --short HEAD >"$t/build.commit"
-echo new-test >tests/test_report.cpp && commit tests/test_report.cpp
+echo new-test >tests/test_report.cpp && git add tests/test_report.cpp && commit -m test
 scripts/campaign.sh --report >"$t/current.log" 2>&1 || fail "--report exited non-zero with a current build"
 [[ -e report.args ]] || fail "the report did not run with a build whose sources match HEAD's (only tests changed)"
 echo "campaign_script_test: all checks hold"
