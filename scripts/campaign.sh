@@ -18,8 +18,8 @@
 #      point once more at seed 1 (defaults-seed1.csv, best-seed1.csv), the objective's
 #      seed-to-seed spread (scripts/tune-study.sh)
 #   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
-# After cheetah's seed 0 and the items beside it, each lane walks the remaining blocks in this
-# order one cell at a time, so no core idles at a block's end (`lane` below).
+# Every block runs as lanes: each lane walks the blocks in this order one cell at a time, so no
+# core idles at a block's end (`lane` below).
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell, --lanes cells at once, niced so builds and tests keep the machine usable.
@@ -32,7 +32,7 @@
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
 #   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
-# After each block (and each cell a lane runs) the finished cells' small files go to
+# After each cell a lane runs, and after block e's evaluations, the finished cells' small files go to
 # results/runs/main (scripts/ship-runs.sh), their config.json and policy.pt to
 # results/main/policies/<env>/<method>/<view>/seed<k>/, and
 # `report --name main --runs runs --out results/main` rewrites results/main from the finished
@@ -235,18 +235,6 @@ block_args() {
         --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
 }
 
-# One block: matrix over envs x methods x views, seeds 0..N-1 (finished cells are skipped).
-block() {
-  local envs=$1 methods=$2 views=$3 seeds=$4 args
-  block_args "$@"
-  args+=(--jobs "$lanes" --threads 1 --quiet)
-  if ((plan)); then "$bin" "${args[@]}" --plan; return; fi
-  echo "campaign: $(date -u +%FT%TZ) block $envs / $methods / $views / seeds $seeds" >&2
-  nice -n 5 "$bin" "${args[@]}" || echo "campaign: a cell of that block failed (its status.json says why); going on" >&2
-  ship
-  report_main
-}
-
 # Item 3: the tune study and its seed checks (scripts/tune-study.sh, resumable, each part
 # skipped once results/tune has it).
 tune_and_ship() {
@@ -278,26 +266,27 @@ extras() {
   if ((plan)); then
     echo "(extras) $bin tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --budget 8 --steps 50000 --preset $preset"
     echo "(extras) then the same with --budget 1 --seed 1 at the defaults and at the best point (scripts/tune-study.sh)"
-    block cheetah sensor,vmail-as d1a120e-30 1
+    blocks "cheetah|sensor,vmail-as|d1a120e-30|1"
     return
   fi
   echo "campaign: $(date -u +%FT%TZ) extras: tune beside the robustness cells" >&2
   local m
   tune_and_ship &
-  lanes=$((lanes > 1 ? lanes - 1 : 1)) block cheetah sensor,vmail-as d1a120e-30 1
+  lanes=$((lanes > 1 ? lanes - 1 : 1)) blocks "cheetah|sensor,vmail-as|d1a120e-30|1"
   for m in sensor vmail-as; do  # block e's evaluations from the four hard views
     nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
       echo "campaign: robustness of $m failed" >&2
   done
   wait
+  { flock 9; ship; report_main; } 9>runs/main/.ship.lock
 }
 
-# The rest as lanes: each of `lanes` workers walks the same ordered list of blocks and runs
-# their unfinished cells one at a time (`matrix ... --cell K`); a cell another lane holds is
-# skipped (matrix's claim file: the cell exits with 3), and one that finished meanwhile returns
-# at once. So no lane waits for the other to finish a block's last cell (with one `matrix
-# --jobs 2` per block, a 2-core-hour cell at a block's end left a core idle for up to 2 hours).
-# After each cell: ship and report, one lane at a time.
+# One lane: walks the ordered list of blocks and runs their unfinished cells one at a time
+# (`matrix ... --cell K`); a cell another lane holds is skipped (matrix's claim file: the cell
+# exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
+# other to finish a block's last cell (with one `matrix --jobs 2` per block, a 2-core-hour cell
+# at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
+# lane at a time.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
   local spec envs methods views seeds k state dir rc args
   for spec in "$@"; do
@@ -315,6 +304,24 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
   done
 }
 
+# BLOCK... (each ENVS|METHODS|VIEWS|SEEDS: matrix over envs x methods x views, seeds 0..N-1):
+# `lanes` lanes over them, until every cell has ended; with --plan, the blocks' cells.
+blocks() {
+  local spec envs methods views seeds args i
+  if ((plan)); then
+    for spec in "$@"; do
+      IFS='|' read -r envs methods views seeds <<<"$spec"
+      block_args "$envs" "$methods" "$views" "$seeds"
+      "$bin" "${args[@]}" --plan
+    done
+    return
+  fi
+  echo "campaign: $(date -u +%FT%TZ) $lanes lane(s) over: $*" >&2
+  mkdir -p runs/main
+  for ((i = 0; i < lanes; ++i)); do lane "$@" & done
+  wait
+}
+
 hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
 # ENV SEEDS: Table 1's cells as lane blocks in the goal's order (issue 18 item 7), so that its
 # rows get their seeds first: V-MAIL from Expert (every return ratio divides by it) and Hard,
@@ -328,26 +335,17 @@ table_blocks() {
 # Seed 0 of cheetah's blocks first, with the mi sweeps and the extras between them.
 # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it (the
 # <= 0.35 claim); then the rest of Table 1.
-block cheetah vmail "d3a90e-45,$hard" 1
+blocks "cheetah|vmail|d3a90e-45,$hard|1"
 # The mi sweeps (1.5 core-hours, each done within a session) before the next 2-core-hour cells:
 # on a machine that does not outlive the session only finished work survives.
 mi_sweeps
-block cheetah sensor,vmail consistency 1
+blocks "cheetah|sensor,vmail|consistency|1"
 extras
 # shellcheck disable=SC2207  # the specs have no spaces
 tail_blocks=($(table_blocks cheetah 3) "cheetah|$figure|$hard|1" "cheetah|$figure|$hard|3"
              $(table_blocks walker 1) "walker|$figure|$hard|1"
              $(table_blocks walker 3) "walker|$figure|$hard|3")
-if ((plan)); then
-  for spec in "${tail_blocks[@]}"; do
-    IFS='|' read -r envs methods views seeds <<<"$spec"
-    block "$envs" "$methods" "$views" "$seeds"
-  done
-  exit 0
-fi
-echo "campaign: $(date -u +%FT%TZ) $lanes lanes over the remaining blocks: ${tail_blocks[*]}" >&2
-mkdir -p runs/main
-for ((i = 0; i < lanes; ++i)); do lane "${tail_blocks[@]}" & done
-wait
+blocks "${tail_blocks[@]}"
+((plan)) && exit 0
 report_main
 echo "campaign: $(date -u +%FT%TZ) done" >&2

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# scripts/campaign.sh's lanes over the blocks after seed 0, with a stand-in binary whose cells
-# take a moment: every cell runs exactly once, both lanes work, and a lane goes on to the next
-# block while the other still runs the last cell of the one before (no idle core at a block's
-# end), Table 1's cells come in the goal's order, and the pinned binary never writes the report
+# scripts/campaign.sh from an empty runs/, with a stand-in binary whose cells take a moment:
+# every one of the 80 cells runs exactly once, in lanes, both lanes work, seed 0 of cheetah's
+# Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
+# runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
+# in the goal's order, and the pinned binary never writes the report
 # (this tree has no build/ here: the pin's older report would drop results/main's newer
 # columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
@@ -18,22 +19,21 @@ for f in tune.csv defaults-seed1.csv best-seed1.csv; do echo shipped >"$t/result
 echo "best: trial 1, objective 1: --set agent.eps0=0.1" >"$t/results/tune/best.txt"
 for e in cheetah walker; do for v in d a e; do echo shipped >"$t/results/mi/mi-$e-$v.csv"; done; done
 # The stand-in: `matrix --plan` lists envs x methods x views x seeds (a view set stands for two
-# views), a cell is done once its directory has `done`; `matrix` alone runs its todo cells
-# --jobs at a time, each as `matrix ... --cell K`, which claims the cell as
-# matrix does (exit 3 if held), logs start and end, and takes 0.1 s, but the first cell of the
-# first block after seed 0 waits (up to 30 s) until a cell of the next block has started, which
-# only a lane that moved on can do; seed-0 cells count as done. A report is logged; anything
-# else succeeds.
+# views), a cell is done once its directory has `done`; `matrix ... --cell K` claims the cell as
+# matrix does (exit 3 if held), logs start and end, and takes 0.1 s, but cheetah's V-MAIL from
+# Expert at seed 1 (the first cell after seed 0) waits (up to 30 s) until a cell of the next
+# block has started, which only a lane that moved on can do. A report is logged; anything else
+# succeeds.
 cat >"$t/bin/sensorbench-fake" <<'FAKE'
 #!/usr/bin/env bash
 [[ $1 == report ]] && echo "$*" >>pin-reports
 [[ $1 == matrix ]] || exit 0
 shift
-orig=("$@") envs= methods= views= seeds=1 cell=-1 plan=0 jobs=1
+envs= methods= views= seeds=1 cell=-1 plan=0
 while (($#)); do
   case $1 in
     --envs) envs=$2; shift ;; --methods) methods=$2; shift ;; --views) views=$2; shift ;;
-    --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --jobs) jobs=$2; shift ;; --plan) plan=1 ;;
+    --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --plan) plan=1 ;;
   esac
   shift
 done
@@ -41,23 +41,19 @@ done
 k=0 rows=()
 for e in ${envs//,/ }; do for m in ${methods//,/ }; do for v in ${views//,/ }; do for ((s = 0; s < seeds; ++s)); do
   d=runs/main/$e/$m/$v/seed$s
-  ((s == 0)) && mkdir -p "$d" && touch "$d/done"
   state=todo; [[ -f $d/done ]] && state=done
   [[ $state == todo && -f $d.claim ]] && ! flock -n "$d.claim" true && state=running
   rows+=("$k	$e	$m	$v	$s	$state	$d"); k=$((k + 1))
 done; done; done; done
 if ((plan)); then printf 'cell\tenv\tmethod\tview\tseed\tstate\tdir\n'; printf '%s\n' "${rows[@]}"; exit 0; fi
-if ((cell < 0)); then  # matrix itself: its todo cells, --jobs at a time, until all have ended
-  printf '%s\n' "${rows[@]}" | awk -F'\t' '$6 == "todo" {print $1}' | xargs -r -P "$jobs" -I{} "$0" matrix "${orig[@]}" --cell {}
-  exit 0
-fi
+((cell >= 0)) || { echo "the campaign ran matrix without --cell" >&2; exit 1; }
 IFS=$'\t' read -r _ _ _ _ _ _ d <<<"${rows[$cell]}"
 mkdir -p "$(dirname "$d")"
 exec 8>"$d.claim"; flock -n 8 || exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
 if [[ $d == runs/main/cheetah/vmail/d3a90e-45/seed1 ]]; then
-  for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/sensor/' events && break; sleep 0.1; done
+  for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/sensor/.*/seed[12] ' events && break; sleep 0.1; done
 else
   sleep 0.1
 fi
@@ -68,29 +64,35 @@ chmod +x "$t/bin/sensorbench-fake"
 cd "$t"
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 2 >log 2>&1 || { cat log >&2; fail "the campaign exited non-zero"; }
 [[ -f events ]] || { cat log >&2; fail "no cell ran"; }
-# The cells after seed 0 at seeds 1 and 2 (every seed-0 cell is done here): on each env sensor
-# and vmail from the 4 consistency views (16) and the 5 figure methods from Hard (10); cheetah's
-# vmail from Expert and Hard among them run first, as the first block.
-expected=52
+# On each env, 3 seeds of sensor and vmail from the 4 consistency views (24) and of the 5 figure
+# methods from Hard (15); and block e's sensor and vmail-as from d1a120e-30 at seed 0 (2).
+expected=80
 [[ $(grep '^start' events | awk '{print $2}' | sort -u | wc -l) -eq $expected ]] ||
   fail "$(grep '^start' events | awk '{print $2}' | sort -u | wc -l) distinct cells ran, not $expected"
 [[ $(grep '^start' events | awk '{print $2}' | sort | uniq -d | wc -l) -eq 0 ]] || fail "a cell ran twice: $(grep '^start' events | awk '{print $2}' | sort | uniq -d | head -1)"
 [[ $(grep -c '^end' events) -eq $expected ]] || fail "a started cell did not end"
-[[ $(grep '^start' events | awk '{print $3}' | sort -u | wc -l) -eq 2 ]] || fail "the cells did not run in two lanes"
+# Seeds 1-2 run in one call of the lanes (seed 0 in three more: before the mi sweeps, then
+# before and in the extras).
+[[ $(grep '^start .*/seed[12] ' events | awk '{print $3}' | sort -u | wc -l) -eq 2 ]] || fail "seeds 1-2 did not run in two lanes"
 # While the slow first cell (cheetah vmail d3a90e-45 seed 1) ran, the other lane finished its
 # block's cells and went on into the next block (cheetah sensor from Hard, Easy and Medium).
 slow_end=$(grep -n '^end runs/main/cheetah/vmail/d3a90e-45/seed1$' events | cut -d: -f1)
-first_next=$(grep -n '^start runs/main/cheetah/sensor/' events | head -1 | cut -d: -f1)
+first_next=$(grep -n '^start runs/main/cheetah/sensor/.*/seed[12] ' events | head -1 | cut -d: -f1)
 [[ -n $slow_end && -n $first_next ]] || fail "the slow cell or the next block's cells did not run"
 ((first_next < slow_end)) || fail "no lane started the next block while the slow cell ran (an idle lane)"
-# Table 1 in the goal's order: SENSOR from Expert only after SENSOR from Hard, Easy and Medium.
-last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/' events | tail -1 | cut -d: -f1)
-first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/' events | head -1 | cut -d: -f1)
+# Cheetah's Table 1 at seed 0 before any cell of seeds 1-2.
+last_seed0=$(grep -n '^start runs/main/cheetah/\(sensor\|vmail\)/d[0-9a-e-]*/seed0 ' events | tail -1 | cut -d: -f1)
+first_seed1=$(grep -n '^start runs/main/[a-z]*/[a-z-]*/d[0-9a-e-]*/seed[12] ' events | head -1 | cut -d: -f1)
+[[ -n $last_seed0 && -n $first_seed1 ]] && ((last_seed0 < first_seed1)) || fail "a cell of seeds 1-2 started before cheetah's Table 1 at seed 0"
+# Table 1's seeds 1-2 in the goal's order: SENSOR from Expert only after SENSOR from Hard, Easy
+# and Medium.
+last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/seed[12] ' events | tail -1 | cut -d: -f1)
+first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/seed[12] ' events | head -1 | cut -d: -f1)
 [[ -n $last_goal && -n $first_expert ]] && ((first_expert > last_goal)) || fail "SENSOR from Expert started before the goal's SENSOR cells"
 # V-MAIL from Medium (shorter cells) before SENSOR from Easy and Medium, after SENSOR from Hard.
-first_vmail_medium=$(grep -n '^start runs/main/cheetah/vmail/d4a80e-30/' events | head -1 | cut -d: -f1)
-first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d\(3a80e-30\|4a80e-30\)/' events | head -1 | cut -d: -f1)
-first_sensor_hard=$(grep -n '^start runs/main/cheetah/sensor/d5a60e-20/' events | head -1 | cut -d: -f1)
+first_vmail_medium=$(grep -n '^start runs/main/cheetah/vmail/d4a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
+first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d\(3a80e-30\|4a80e-30\)/seed[12] ' events | head -1 | cut -d: -f1)
+first_sensor_hard=$(grep -n '^start runs/main/cheetah/sensor/d5a60e-20/seed[12] ' events | head -1 | cut -d: -f1)
 [[ -n $first_vmail_medium && -n $first_sensor_easy && -n $first_sensor_hard ]] &&
   ((first_sensor_hard < first_vmail_medium && first_vmail_medium < first_sensor_easy)) ||
   fail "Table 1's seeds 1-2 did not start in the order SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy and Medium"
