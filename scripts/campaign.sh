@@ -3,8 +3,8 @@
 # blocks under runs/main (what `sensorbench report --name main` reads), in this order, each block
 # first for seed 0, then for seeds 1-2:
 #   a. cheetah: sensor and vmail from Expert, Easy, Medium, Hard (Table 1), the goal's cells
-#      first: vmail from Expert and Hard, sensor from Hard, vmail from Medium, sensor from Easy
-#      and Medium, then sensor from Expert and vmail from Easy (`table_blocks`)
+#      first: vmail from Expert and Hard, sensor from Hard, vmail from Medium, sensor from Easy,
+#      vmail from Easy, sensor from Medium, then sensor from Expert (`table_blocks`)
 #   b. cheetah from Hard (d5a60e-20): vmail-as, dadac-as, tpil, disentangail, bc (main figure)
 #   c. walker: a. again;  d. walker: b. again
 #   e. robustness: cheetah sensor and vmail-as trained from d1a120e-30, one seed, then
@@ -325,12 +325,15 @@ blocks() {
 hard=d5a60e-20 figure=vmail-as,dadac-as,tpil,disentangail,bc
 # ENV SEEDS: Table 1's cells as lane blocks in the goal's order (issue 18 item 7), so that its
 # rows get their seeds first: V-MAIL from Expert (every return ratio divides by it) and Hard,
-# SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy and Medium; then the rest (a block
-# skips what an earlier one finished). V-MAIL from Medium comes before SENSOR's two: its cells
-# (1.2-1.6 core-hours) finish within what is left of a session after SENSOR from Hard, where
-# SENSOR's (1.7-2.2) would not, and a new machine keeps only finished cells.
+# SENSOR from Hard, V-MAIL from Medium, SENSOR and V-MAIL from Easy, SENSOR from Medium; then
+# the rest (a block skips what an earlier one finished). V-MAIL's blocks come between SENSOR's:
+# its cells (1.2-1.6 core-hours) are shorter than SENSOR's (1.7-2.2), so the pair that follows a
+# pair of SENSOR cells more likely finishes inside the session (a new machine keeps only
+# finished cells). V-MAIL from Easy right after SENSOR from Easy also gives the same-view
+# contrast from Easy (goal.csv's sensor_over_vmail) its seeds together.
 table_blocks() {
-  echo "$1|vmail|d3a90e-45,$hard|$2" "$1|sensor|$hard|$2" "$1|vmail|d4a80e-30|$2" "$1|sensor|d3a80e-30,d4a80e-30|$2" "$1|sensor,vmail|consistency|$2"
+  echo "$1|vmail|d3a90e-45,$hard|$2" "$1|sensor|$hard|$2" "$1|vmail|d4a80e-30|$2" "$1|sensor|d3a80e-30|$2" "$1|vmail|d3a80e-30|$2" \
+       "$1|sensor|d4a80e-30|$2" "$1|sensor,vmail|consistency|$2"
 }
 # Seed 0 of cheetah's blocks first, with the mi sweeps and the extras between them.
 # V-MAIL from Expert first (every return ratio of the goal divides by it), Hard beside it (the

@@ -89,13 +89,21 @@ first_seed1=$(grep -n '^start runs/main/[a-z]*/[a-z-]*/d[0-9a-e-]*/seed[12] ' ev
 last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/seed[12] ' events | tail -1 | cut -d: -f1)
 first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/seed[12] ' events | head -1 | cut -d: -f1)
 [[ -n $last_goal && -n $first_expert ]] && ((first_expert > last_goal)) || fail "SENSOR from Expert started before the goal's SENSOR cells"
-# V-MAIL from Medium (shorter cells) before SENSOR from Easy and Medium, after SENSOR from Hard.
+# V-MAIL from Medium (shorter cells) before SENSOR from Easy, after SENSOR from Hard.
 first_vmail_medium=$(grep -n '^start runs/main/cheetah/vmail/d4a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
-first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d\(3a80e-30\|4a80e-30\)/seed[12] ' events | head -1 | cut -d: -f1)
+first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d3a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
 first_sensor_hard=$(grep -n '^start runs/main/cheetah/sensor/d5a60e-20/seed[12] ' events | head -1 | cut -d: -f1)
 [[ -n $first_vmail_medium && -n $first_sensor_easy && -n $first_sensor_hard ]] &&
   ((first_sensor_hard < first_vmail_medium && first_vmail_medium < first_sensor_easy)) ||
-  fail "Table 1's seeds 1-2 did not start in the order SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy and Medium"
+  fail "Table 1's seeds 1-2 did not start in the order SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy"
+# Then V-MAIL from Easy, between SENSOR from Easy and SENSOR from Medium.
+last_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d3a80e-30/seed[12] ' events | tail -1 | cut -d: -f1)
+first_vmail_easy=$(grep -n '^start runs/main/cheetah/vmail/d3a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
+last_vmail_easy=$(grep -n '^start runs/main/cheetah/vmail/d3a80e-30/seed[12] ' events | tail -1 | cut -d: -f1)
+first_sensor_medium=$(grep -n '^start runs/main/cheetah/sensor/d4a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
+[[ -n $last_sensor_easy && -n $first_vmail_easy && -n $last_vmail_easy && -n $first_sensor_medium ]] &&
+  ((last_sensor_easy < first_vmail_easy && last_vmail_easy < first_sensor_medium)) ||
+  fail "Table 1's seeds 1-2 did not start SENSOR from Easy, then V-MAIL from Easy, then SENSOR from Medium"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"
