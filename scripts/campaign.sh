@@ -18,7 +18,7 @@
 #      point once more at seed 1 (defaults-seed1.csv, best-seed1.csv), the objective's
 #      seed-to-seed spread (scripts/tune-study.sh)
 #   item 6: the `mi` sweeps, d, a and e on both envs (scripts/mi-sweeps.sh), two at a time
-# Every block runs as lanes: each lane walks the blocks in this order one cell at a time, so no
+# Every block runs in lanes: each lane walks the blocks in this order one cell at a time, so no
 # core idles at a block's end (`lane` below).
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
