@@ -229,9 +229,12 @@ fi
 restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 
-# ENVS METHODS VIEWS SEEDS: the matrix arguments of one block, into the caller's array `args`.
+# BLOCK (ENVS|METHODS|VIEWS|SEEDS): the matrix arguments of one block, into the caller's array
+# `args`.
 block_args() {
-  args=(matrix --preset "$preset" --name main --runs runs --envs "$1" --methods "$2" --views "$3" --seeds "$4"
+  local envs methods views seeds
+  IFS='|' read -r envs methods views seeds <<<"$1"
+  args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views" --seeds "$seeds"
         --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
 }
 
@@ -288,10 +291,9 @@ extras() {
 # at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
 # lane at a time.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
-  local spec envs methods views seeds k state dir rc args
+  local spec k state dir rc args
   for spec in "$@"; do
-    IFS='|' read -r envs methods views seeds <<<"$spec"
-    block_args "$envs" "$methods" "$views" "$seeds"
+    block_args "$spec"
     # --plan: cell, env, method, view, seed, state, dir (one header line).
     while IFS=$'\t' read -r k _ _ _ _ state dir; do
       [[ $state == done || $state == running ]] && continue
@@ -307,11 +309,10 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
 # BLOCK... (each ENVS|METHODS|VIEWS|SEEDS: matrix over envs x methods x views, seeds 0..N-1):
 # `lanes` lanes over them, until every cell has ended; with --plan, the blocks' cells.
 blocks() {
-  local spec envs methods views seeds args i
+  local spec args i
   if ((plan)); then
     for spec in "$@"; do
-      IFS='|' read -r envs methods views seeds <<<"$spec"
-      block_args "$envs" "$methods" "$views" "$seeds"
+      block_args "$spec"
       "$bin" "${args[@]}" --plan
     done
     return

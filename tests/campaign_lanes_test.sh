@@ -64,6 +64,9 @@ chmod +x "$t/bin/sensorbench-fake"
 cd "$t"
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 2 >log 2>&1 || { cat log >&2; fail "the campaign exited non-zero"; }
 [[ -f events ]] || { cat log >&2; fail "no cell ran"; }
+# The line number in events of the first or last start of a cell matching PATTERN (empty if none).
+first() { grep -n "^start $1 " events | head -1 | cut -d: -f1 || true; }
+last() { grep -n "^start $1 " events | tail -1 | cut -d: -f1 || true; }
 # On each env, 3 seeds of sensor and vmail from the 4 consistency views (24) and of the 5 figure
 # methods from Hard (15); and block e's sensor and vmail-as from d1a120e-30 at seed 0 (2).
 expected=80
@@ -77,30 +80,30 @@ expected=80
 # While the slow first cell (cheetah vmail d3a90e-45 seed 1) ran, the other lane finished its
 # block's cells and went on into the next block (cheetah sensor from Hard, Easy and Medium).
 slow_end=$(grep -n '^end runs/main/cheetah/vmail/d3a90e-45/seed1$' events | cut -d: -f1)
-first_next=$(grep -n '^start runs/main/cheetah/sensor/.*/seed[12] ' events | head -1 | cut -d: -f1)
+first_next=$(first 'runs/main/cheetah/sensor/.*/seed[12]')
 [[ -n $slow_end && -n $first_next ]] || fail "the slow cell or the next block's cells did not run"
 ((first_next < slow_end)) || fail "no lane started the next block while the slow cell ran (an idle lane)"
 # Cheetah's Table 1 at seed 0 before any cell of seeds 1-2.
-last_seed0=$(grep -n '^start runs/main/cheetah/\(sensor\|vmail\)/d[0-9a-e-]*/seed0 ' events | tail -1 | cut -d: -f1)
-first_seed1=$(grep -n '^start runs/main/[a-z]*/[a-z-]*/d[0-9a-e-]*/seed[12] ' events | head -1 | cut -d: -f1)
+last_seed0=$(last 'runs/main/cheetah/\(sensor\|vmail\)/d[0-9a-e-]*/seed0')
+first_seed1=$(first 'runs/main/[a-z]*/[a-z-]*/d[0-9a-e-]*/seed[12]')
 [[ -n $last_seed0 && -n $first_seed1 ]] && ((last_seed0 < first_seed1)) || fail "a cell of seeds 1-2 started before cheetah's Table 1 at seed 0"
 # Table 1's seeds 1-2 in the goal's order: SENSOR from Expert only after SENSOR from Hard, Easy
 # and Medium.
-last_goal=$(grep -n '^start runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/seed[12] ' events | tail -1 | cut -d: -f1)
-first_expert=$(grep -n '^start runs/main/cheetah/sensor/d3a90e-45/seed[12] ' events | head -1 | cut -d: -f1)
+last_goal=$(last 'runs/main/cheetah/sensor/d\(5a60e-20\|3a80e-30\|4a80e-30\)/seed[12]')
+first_expert=$(first 'runs/main/cheetah/sensor/d3a90e-45/seed[12]')
 [[ -n $last_goal && -n $first_expert ]] && ((first_expert > last_goal)) || fail "SENSOR from Expert started before the goal's SENSOR cells"
 # V-MAIL from Medium (shorter cells) before SENSOR from Easy, after SENSOR from Hard.
-first_vmail_medium=$(grep -n '^start runs/main/cheetah/vmail/d4a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
-first_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d3a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
-first_sensor_hard=$(grep -n '^start runs/main/cheetah/sensor/d5a60e-20/seed[12] ' events | head -1 | cut -d: -f1)
+first_vmail_medium=$(first 'runs/main/cheetah/vmail/d4a80e-30/seed[12]')
+first_sensor_easy=$(first 'runs/main/cheetah/sensor/d3a80e-30/seed[12]')
+first_sensor_hard=$(first 'runs/main/cheetah/sensor/d5a60e-20/seed[12]')
 [[ -n $first_vmail_medium && -n $first_sensor_easy && -n $first_sensor_hard ]] &&
   ((first_sensor_hard < first_vmail_medium && first_vmail_medium < first_sensor_easy)) ||
   fail "Table 1's seeds 1-2 did not start in the order SENSOR from Hard, V-MAIL from Medium, SENSOR from Easy"
 # Then V-MAIL from Easy, between SENSOR from Easy and SENSOR from Medium.
-last_sensor_easy=$(grep -n '^start runs/main/cheetah/sensor/d3a80e-30/seed[12] ' events | tail -1 | cut -d: -f1)
-first_vmail_easy=$(grep -n '^start runs/main/cheetah/vmail/d3a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
-last_vmail_easy=$(grep -n '^start runs/main/cheetah/vmail/d3a80e-30/seed[12] ' events | tail -1 | cut -d: -f1)
-first_sensor_medium=$(grep -n '^start runs/main/cheetah/sensor/d4a80e-30/seed[12] ' events | head -1 | cut -d: -f1)
+last_sensor_easy=$(last 'runs/main/cheetah/sensor/d3a80e-30/seed[12]')
+first_vmail_easy=$(first 'runs/main/cheetah/vmail/d3a80e-30/seed[12]')
+last_vmail_easy=$(last 'runs/main/cheetah/vmail/d3a80e-30/seed[12]')
+first_sensor_medium=$(first 'runs/main/cheetah/sensor/d4a80e-30/seed[12]')
 [[ -n $last_sensor_easy && -n $first_vmail_easy && -n $last_vmail_easy && -n $first_sensor_medium ]] &&
   ((last_sensor_easy < first_vmail_easy && last_vmail_easy < first_sensor_medium)) ||
   fail "Table 1's seeds 1-2 did not start SENSOR from Easy, then V-MAIL from Easy, then SENSOR from Medium"

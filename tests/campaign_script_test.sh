@@ -8,7 +8,8 @@
 #     never overwritten;
 #   - robustness evaluations: a shipped one comes back to runs/, a live one is shipped;
 #   - the report runs with build/sensorbench and the progress table lists every cell; a build
-#     older than the sources (tests aside) is not used for the report;
+#     older than the sources (sim/, agents/, baselines/, benchmarks/, CMakeLists.txt) is not used
+#     for the report;
 #   - the progress table's totals; its tune rows, read from runs/tune, survive a new machine
 #     without it.
 # Exit 0 when all hold, 1 with the first failed check named.
