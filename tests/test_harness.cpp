@@ -21,6 +21,7 @@
 #include "benchmarks/harness/datasets.hpp"
 #include "benchmarks/harness/methods.hpp"
 #include "benchmarks/harness/run_loop.hpp"
+#include "benchmarks/report/plot.hpp"
 #include "sim/viewpoint.hpp"
 #include "tests/learner_checks.hpp"
 #include "tests/test_util.hpp"
@@ -534,6 +535,33 @@ TEST(Plot, XDivideScalesTheAxisAndRefusesANonPositiveDivisor) {
   EXPECT_TRUE(one_line(err)) << err;
   EXPECT_NE(err.find("--x-divide"), std::string::npos) << err;
   fs::remove_all(dir);
+}
+
+// The legend sits in headroom above the data and is drawn last: no curve crosses it, not even
+// an expert line at the top of the range (the campaign's curves had it running through the box).
+TEST(Plot, LegendHidesNoCurveAndNoCurveCrossesIt) {
+  sb::bench::Plot plot;
+  const cv::Scalar ours(180, 119, 31), expert(40, 39, 214);
+  plot.series.push_back({"ours", {0, 5, 10}, {0, 60, 100}, {}, false, ours});
+  plot.series.push_back({"expert", {0, 10}, {100, 100}, {}, true, expert});
+  const cv::Mat img = plot.render(640, 400);
+  // Plot::render's layout: area from x 70 to 620 and from y 44; two labels in a box 150 px
+  // wide (short labels) and 8 + 16 * 2 px high, the sample lines from x 470 to 495.
+  const int box_left = 620 - 150 - 6, box_bottom = 44 + 8 + 16 * 2, sample_left = 468, sample_right = 497;
+  auto near = [&](const cv::Vec3b& p, const cv::Scalar& c) {
+    return std::abs(p[0] - c[0]) + std::abs(p[1] - c[1]) + std::abs(p[2] - c[2]) < 60;
+  };
+  int crossings = 0;
+  for (int y = 44; y < box_bottom; ++y)
+    for (int x = box_left; x < 620; ++x) {
+      const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+      if ((near(p, ours) || near(p, expert)) && (x < sample_left || x > sample_right)) ++crossings;
+    }
+  EXPECT_EQ(crossings, 0) << "curve pixels inside the legend box";
+  int expert_row = -1;  // the expert line's row at the left edge, clear of the legend
+  for (int y = 44; y < 350 && expert_row < 0; ++y)
+    if (near(img.at<cv::Vec3b>(y, 72), expert)) expert_row = y;
+  EXPECT_GE(expert_row, box_bottom) << "the expert line runs at the legend's height";
 }
 
 // `sensorbench mi` (paper Sec. 3.2): one row per agent view, the expert view itself among them
