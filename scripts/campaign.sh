@@ -296,7 +296,7 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
     block_args "$spec"
     # --plan: cell, env, method, view, seed, state, dir (one header line).
     while IFS=$'\t' read -r k _ _ _ _ state dir; do
-      [[ $state == done || $state == running ]] && continue
+      [[ $state == "done" || $state == running ]] && continue
       mkdir -p "$dir" && rc=0
       nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads 1 --quiet >>"$dir/log.txt" 2>&1 || rc=$?
       ((rc == 3)) && continue  # another lane has it
