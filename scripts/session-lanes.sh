@@ -7,19 +7,20 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 24):
+# In flight (after session 25):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
-#                    build/ or /work/bin/, as in sessions 17 and 22) the campaign restores its
+#                    build/ or /work/bin/, as in sessions 17, 22 and 25) the campaign restores its
 #                    finished cells (and robustness evaluations) from results/, rebuilds its pin
 #                    in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds this tree for
 #                    the reports. ae41b3d's training code is 45375a6's but for agent.disc_input
-#                    (off by default). At session 24's end: cheetah's Table 1 done at seed 0,
+#                    (off by default). At session 25's end: cheetah's Table 1 done at seed 0,
 #                    sensor and vmail-as from d1a120e-30 done with their robustness
 #                    evaluations, the tune study and both its seed-1 checks (results/tune), and
 #                    at seeds 1-2 V-MAIL from Expert, Hard, Medium and Easy and SENSOR from Hard
-#                    and Easy; in flight, as two lanes over the remaining blocks in the goal's
-#                    order: SENSOR from Medium at seeds 1-2 (started 16:39 UTC Dec 22).
+#                    and Easy (and Medium since session 25); in flight, as two
+#                    lanes over the remaining blocks in the goal's order: SENSOR from Expert at
+#                    seeds 1-2 (started 02:25 UTC Dec 24).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
