@@ -18,9 +18,10 @@
 #                    sensor and vmail-as from d1a120e-30 done with their robustness
 #                    evaluations, the tune study and both its seed-1 checks (results/tune), and
 #                    at seeds 1-2 V-MAIL from Expert, Hard, Medium and Easy and SENSOR from Hard
-#                    and Easy (and Medium since session 25); in flight, as two
-#                    lanes over the remaining blocks in the goal's order: SENSOR from Expert at
-#                    seeds 1-2 (started 02:25 UTC Dec 24).
+#                    and Easy, and (session 25) SENSOR from Medium and Expert: cheetah's Table 1
+#                    has three seeds. In flight, as two lanes over the remaining blocks in the
+#                    goal's order: cheetah's main-figure block from Hard at seed 0 (from 03:44
+#                    UTC Dec 24).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
