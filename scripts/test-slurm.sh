@@ -233,9 +233,12 @@ while :; do
   if [ -z "$requeued_task" ]; then
     for task in $(squeue -h -j "$array_id" -t RUNNING -o %K 2>/dev/null); do
       dir=$(cell_dir "${CELLS[$task]}")
-      if compgen -G "$dir/checkpoints/step*" >/dev/null && ! grep -q finished "$dir/status.json" 2>/dev/null; then
+      # A checkpoint at the budget is the cell's last act before it finishes: too late to requeue.
+      ckpt_step=$(ls -d "$dir"/checkpoints/step* 2>/dev/null | sed 's/.*step//' | sort -n | tail -1 || true)
+      budget=$(grep -o '"total_env_steps": *[0-9]*' "$dir/status.json" 2>/dev/null | grep -o '[0-9]*$' || true)
+      if [ -n "$ckpt_step" ] && [ -n "$budget" ] && [ "$ckpt_step" -lt "$budget" ] && ! grep -q finished "$dir/status.json" 2>/dev/null; then
         scontrol requeue "${array_id}_${task}" && requeued_task=$task requeued_dir=$dir &&
-          say "requeued array task $task (cell ${CELLS[$task]}, $dir) after $(basename "$(ls -d "$dir"/checkpoints/step* | tail -1)")"
+          say "requeued array task $task (cell ${CELLS[$task]}, $dir) after step$ckpt_step of $budget"
         break
       fi
     done
@@ -264,8 +267,15 @@ if [ -n "$requeued_task" ]; then
   log="$runs/smoke.slurm/logs/${array_id}_${requeued_task}.out"
   grep -q 'restart 1' "$log" || fail "requeued task $requeued_task did not run again: $(cat "$log")"
   resumed=$(grep -o '"resumed_from_env_step": *[0-9]*' "$requeued_dir/config.json" | grep -o '[0-9]*$' || true)
-  [ -n "$resumed" ] && [ "$resumed" -gt 0 ] || fail "requeued cell $requeued_dir did not resume from its checkpoint"
-  say "requeued task $requeued_task ran again (restart 1) and its cell resumed from env step $resumed"
+  # The cell may finish between the check above and Slurm's kill; its first run then exits 0 and
+  # logs it, and the restart finds the cell done. Only a run that was killed must resume.
+  first_run=$(sed '/restart 1)/q' "$log")
+  if [ -z "$resumed" ] && grep -qE "\] cell ${CELLS[$requeued_task]} exited with 0$" <<<"$first_run"; then
+    say "WARNING: the requeued cell finished before Slurm killed it; the resume was not exercised"
+  else
+    [ -n "$resumed" ] && [ "$resumed" -gt 0 ] || fail "requeued cell $requeued_dir did not resume from its checkpoint: $(cat "$log")"
+    say "requeued task $requeued_task ran again (restart 1) and its cell resumed from env step $resumed"
+  fi
 else
   say "WARNING: no task was seen running with a checkpoint; the requeue was not exercised"
 fi
