@@ -7,22 +7,21 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 26):
+# In flight (after session 27):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
-#                    build/ or /work/bin/, as in sessions 17, 22 and 25) the campaign restores its
-#                    finished cells (and robustness evaluations) from results/, rebuilds its pin
-#                    in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds this tree for
-#                    the reports. ae41b3d's training code is 45375a6's but for agent.disc_input
-#                    (off by default). At session 26's end: cheetah's Table 1 done at seed 0,
-#                    sensor and vmail-as from d1a120e-30 done with their robustness
-#                    evaluations, the tune study and both its seed-1 checks (results/tune), and
-#                    at seeds 1-2 V-MAIL from Expert, Hard, Medium and Easy and SENSOR from Hard
-#                    and Easy, and (session 25) SENSOR from Medium and Expert: cheetah's Table 1
-#                    has three seeds; (session 26) vmail-as and dadac-as from Hard at seed 0.
-#                    In flight, as two lanes over the remaining blocks in the goal's order:
-#                    cheetah's main-figure block from Hard at seed 0, tpil (from 04:53 UTC Dec
-#                    24) and disentangail (from 06:24), then bc.
+#                    build/ or /work/bin/, as in sessions 17, 22, 25 and 27) the campaign restores
+#                    its finished cells (and robustness evaluations) from results/, rebuilds its
+#                    pin in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds this tree
+#                    for the reports. ae41b3d's training code is 45375a6's but for
+#                    agent.disc_input (off by default). At session 27's end: cheetah's Table 1
+#                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
+#                    robustness evaluations, the tune study and both its seed-1 checks
+#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, dadac-as
+#                    and disentangail at seed 0, bc at seeds 0-2 (see results/README's session
+#                    27 paragraph for what else finished). In flight: tpil from Hard at seed 0
+#                    (about 3.2 core-hours: it finishes only if the machine survives), then the
+#                    block's seeds 1 and 2.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
