@@ -7,21 +7,22 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 27):
+# In flight (after session 28):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25 and 27) the campaign restores
 #                    its finished cells (and robustness evaluations) from results/, rebuilds its
 #                    pin in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds this tree
 #                    for the reports. ae41b3d's training code is 45375a6's but for
-#                    agent.disc_input (off by default). At session 27's end: cheetah's Table 1
+#                    agent.disc_input (off by default). At session 28's end: cheetah's Table 1
 #                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
 #                    robustness evaluations, the tune study and both its seed-1 checks
-#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, dadac-as
-#                    and disentangail at seed 0, bc at seeds 0-2 (see results/README's session
-#                    27 paragraph for what else finished). In flight: tpil from Hard at seed 0
-#                    (about 3.2 core-hours: it finishes only if the machine survives), then the
-#                    block's seeds 1 and 2.
+#                    (results/tune); cheetah's main-figure block from Hard: vmail-as and bc at
+#                    seeds 0-2, disentangail at seeds 0-1, dadac-as and tpil at seed 0 (see
+#                    results/README's session 28 paragraph for what else finished). In flight:
+#                    disentangail at seed 2, dadac-as at seeds 1-2 (about 2.5 core-hours each),
+#                    then tpil at seeds 1-2 (about 3.6 each; they finish only if the machine
+#                    survives), then walker's blocks.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
