@@ -17,10 +17,10 @@
 #                    agent.disc_input (off by default). At session 28's end: cheetah's Table 1
 #                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
 #                    robustness evaluations, the tune study and both its seed-1 checks
-#                    (results/tune); cheetah's main-figure block from Hard: vmail-as and bc at
-#                    seeds 0-2, disentangail at seeds 0-1, dadac-as and tpil at seed 0 (see
+#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, bc and
+#                    disentangail at seeds 0-2, dadac-as and tpil at seed 0 (see
 #                    results/README's session 28 paragraph for what else finished). In flight:
-#                    disentangail at seed 2, dadac-as at seeds 1-2 (about 2.5 core-hours each),
+#                    dadac-as at seeds 1-2 (about 2.5 core-hours each),
 #                    then tpil at seeds 1-2 (about 3.6 each; they finish only if the machine
 #                    survives), then walker's blocks.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
