@@ -20,9 +20,9 @@
 #                    (results/tune); cheetah's main-figure block from Hard: vmail-as, bc and
 #                    disentangail at seeds 0-2, dadac-as and tpil at seed 0 (see
 #                    results/README's session 28 paragraph for what else finished). In flight:
-#                    dadac-as at seeds 1-2 (about 2.5 core-hours each),
-#                    then tpil at seeds 1-2 (about 3.6 each; they finish only if the machine
-#                    survives), then walker's blocks.
+#                    dadac-as at seeds 1-2 (about 2.5 core-hours each), then tpil at seeds 1-2
+#                    (about 3.6 each; they finish only if the machine survives), then walker's
+#                    blocks.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
