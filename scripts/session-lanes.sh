@@ -7,22 +7,21 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 28):
+# In flight (after session 29):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25 and 27) the campaign restores
 #                    its finished cells (and robustness evaluations) from results/, rebuilds its
 #                    pin in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds this tree
 #                    for the reports. ae41b3d's training code is 45375a6's but for
-#                    agent.disc_input (off by default). At session 28's end: cheetah's Table 1
+#                    agent.disc_input (off by default). At session 29's end: cheetah's Table 1
 #                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
 #                    robustness evaluations, the tune study and both its seed-1 checks
 #                    (results/tune); cheetah's main-figure block from Hard: vmail-as, bc and
-#                    disentangail at seeds 0-2, dadac-as and tpil at seed 0 (see
-#                    results/README's session 28 paragraph for what else finished). In flight:
-#                    dadac-as at seeds 1-2 (about 2.5 core-hours each), then tpil at seeds 1-2
-#                    (about 3.6 each; they finish only if the machine survives), then walker's
-#                    blocks.
+#                    disentangail at seeds 0-2, dadac-as at seeds 0 and 2, tpil at seed 0 (see
+#                    results/README's session 29 paragraph for what else finished). In flight:
+#                    dadac-as at seed 1, tpil at seeds 1-2 (about 3.6 core-hours each; they
+#                    finish only if the machine survives), then walker's blocks.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
