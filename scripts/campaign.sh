@@ -195,9 +195,12 @@ report_main() {
 [[ ${1:-} == --report ]] && { restore; ship; report_main; exit 0; }
 commit=${1:-}; [[ -n $commit && $commit != -* ]] || usage
 shift
-# Every 2,000 env steps (two episodes, about a minute of a cell; a checkpoint costs 0.3 s): a
-# session's end kills the cells, and they lose what they did since their last checkpoint.
-lanes=2 steps=300000 preset=small plan=0 checkpoint_every=2000
+# Every 2,000 env steps (two episodes, about a minute of a cell; a world-model cell's checkpoint
+# is 25-30 MB, 0.3 s): a session's end kills the cells, and they lose what they did since their
+# last checkpoint. A block holding dadac-as or tpil, whose checkpoints hold their replay buffer
+# (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
+# cells ran 1.5-2x slower per step (results/README, session 29).
+lanes=2 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -232,10 +235,11 @@ export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 # BLOCK (ENVS|METHODS|VIEWS|SEEDS): the matrix arguments of one block, into the caller's array
 # `args`.
 block_args() {
-  local envs methods views seeds
+  local envs methods views seeds every=$checkpoint_every
   IFS='|' read -r envs methods views seeds <<<"$1"
+  [[ ,$methods, =~ ,(dadac-as|tpil), ]] && every=$checkpoint_every_replay
   args=(matrix --preset "$preset" --name main --runs runs --envs "$envs" --methods "$methods" --views "$views" --seeds "$seeds"
-        --set "run.env_steps=$steps" --set "run.checkpoint_every=$checkpoint_every")
+        --set "run.env_steps=$steps" --set "run.checkpoint_every=$every")
 }
 
 # Item 3: the tune study and its seed checks (scripts/tune-study.sh, resumable, each part

@@ -3,7 +3,8 @@
 # every one of the 80 cells runs exactly once, in lanes, both lanes work, seed 0 of cheetah's
 # Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
 # runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
-# in the goal's order, and the pinned binary never writes the report
+# in the goal's order, the main figure's block checkpoints every 10,000 env steps and the others
+# every 2,000, and the pinned binary never writes the report
 # (this tree has no build/ here: the pin's older report would drop results/main's newer
 # columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
@@ -29,11 +30,12 @@ cat >"$t/bin/sensorbench-fake" <<'FAKE'
 [[ $1 == report ]] && echo "$*" >>pin-reports
 [[ $1 == matrix ]] || exit 0
 shift
-envs= methods= views= seeds=1 cell=-1 plan=0
+envs= methods= views= seeds=1 cell=-1 plan=0 every=none
 while (($#)); do
   case $1 in
     --envs) envs=$2; shift ;; --methods) methods=$2; shift ;; --views) views=$2; shift ;;
     --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --plan) plan=1 ;;
+    --set) [[ $2 == run.checkpoint_every=* ]] && every=${2#*=}; shift ;;
   esac
   shift
 done
@@ -52,6 +54,7 @@ mkdir -p "$(dirname "$d")"
 exec 8>"$d.claim"; flock -n 8 || exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
+echo "$d $every" >>cadences
 if [[ $d == runs/main/cheetah/vmail/d3a90e-45/seed1 ]]; then
   for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/sensor/.*/seed[12] ' events && break; sleep 0.1; done
 else
@@ -107,6 +110,10 @@ first_sensor_medium=$(first 'runs/main/cheetah/sensor/d4a80e-30/seed[12]')
 [[ -n $last_sensor_easy && -n $first_vmail_easy && -n $last_vmail_easy && -n $first_sensor_medium ]] &&
   ((last_sensor_easy < first_vmail_easy && last_vmail_easy < first_sensor_medium)) ||
   fail "Table 1's seeds 1-2 did not start SENSOR from Easy, then V-MAIL from Easy, then SENSOR from Medium"
+# Checkpoints every 10,000 env steps in the block holding dadac-as and tpil (the main figure's:
+# their checkpoints hold their replay buffer), every 2,000 elsewhere.
+bad=$(awk '{m = $1; sub("^runs/main/[a-z]*/", "", m); sub("/.*", "", m); want = m ~ /^(vmail-as|dadac-as|tpil|disentangail|bc)$/ && $1 ~ /d5a60e-20/ ? 10000 : 2000; if ($2 != want) print $1, $2, "not", want}' cadences)
+[[ -z $bad ]] || fail "a cell checkpoints at the wrong cadence: $(head -1 <<<"$bad")"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"
