@@ -17,11 +17,11 @@
 #                    agent.disc_input (off by default). At session 29's end: cheetah's Table 1
 #                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
 #                    robustness evaluations, the tune study and both its seed-1 checks
-#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, bc and
-#                    disentangail and dadac-as at seeds 0-2, tpil at seed 0 (see
-#                    results/README's session 29 paragraph for what else finished). In flight:
-#                    tpil at seeds 1-2 (about 3.6 core-hours each; they
-#                    finish only if the machine survives), then walker's blocks.
+#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, dadac-as,
+#                    disentangail and bc at seeds 0-2, tpil at seed 0 (see results/README's
+#                    session 29 paragraph for what else finished). In flight: tpil at seeds 1-2
+#                    (about 3.6 core-hours each; they finish only if the machine survives), then
+#                    walker's blocks.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
