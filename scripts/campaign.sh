@@ -214,6 +214,9 @@ done
 
 bindir=${SENSORBENCH_BIN_DIR:-/work/bin}
 bin=$bindir/sensorbench-$commit
+# One builder at a time: a `--plan` started beside a campaign that is still building ran a second
+# ninja in the same build directories (session 30). Held over both builds below.
+mkdir -p "$bindir" && exec 8>"$bindir/.build.lock" && flock 8
 if [[ ! -x $bin ]]; then
   git rev-parse --verify -q "$commit^{commit}" >/dev/null || { echo "campaign: '$commit' is not a commit of this repository" >&2; exit 2; }
   pin=/work/pin/$commit
@@ -229,6 +232,7 @@ if [[ ! -x build/sensorbench ]]; then
     echo "campaign: building this tree failed: no reports until build/sensorbench exists" >&2
   fi
 fi
+exec 8>&-
 restore
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 

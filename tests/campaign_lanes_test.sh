@@ -4,9 +4,9 @@
 # Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
 # runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
 # in the goal's order, the main figure's block checkpoints every 10,000 env steps and the others
-# every 2,000, and the pinned binary never writes the report
-# (this tree has no build/ here: the pin's older report would drop results/main's newer
-# columns). Exit 0 when all hold, 1 with the first failed check named.
+# every 2,000, the builds' lock is released before the cells run, and the pinned binary never
+# writes the report (this tree has no build/ here: the pin's older report would drop
+# results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -51,6 +51,8 @@ if ((plan)); then printf 'cell\tenv\tmethod\tview\tseed\tstate\tdir\n'; printf '
 ((cell >= 0)) || { echo "the campaign ran matrix without --cell" >&2; exit 1; }
 IFS=$'\t' read -r _ _ _ _ _ _ d <<<"${rows[$cell]}"
 mkdir -p "$(dirname "$d")"
+# Shared: the campaign holds the builds' lock exclusively; the other lane's check does not.
+flock -n -s "$SENSORBENCH_BIN_DIR/.build.lock" true || echo "$d" >>build-lock-held
 exec 8>"$d.claim"; flock -n 8 || exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
@@ -114,6 +116,7 @@ first_sensor_medium=$(first 'runs/main/cheetah/sensor/d4a80e-30/seed[12]')
 # their checkpoints hold their replay buffer), every 2,000 elsewhere.
 bad=$(awk '{m = $1; sub("^runs/main/[a-z]*/", "", m); sub("/.*", "", m); want = m ~ /^(vmail-as|dadac-as|tpil|disentangail|bc)$/ && $1 ~ /d5a60e-20/ ? 10000 : 2000; if ($2 != want) print $1, $2, "not", want}' cadences)
 [[ -z $bad ]] || fail "a cell checkpoints at the wrong cadence: $(head -1 <<<"$bad")"
+[[ ! -e build-lock-held ]] || fail "the build lock was still held while a cell ran: $(head -1 build-lock-held)"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
 echo "campaign_lanes_test: all checks hold ($expected cells)"
