@@ -224,7 +224,7 @@ if [[ ! -x $bin ]]; then
   SENSORBENCH_SKIP_BUILD=1 scripts/setup.sh  # the packages only
   cmake -S "$pin" -B "$pin/build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
   nice -n 5 cmake --build "$pin/build" -j 2 --target sensorbench
-  mkdir -p "$bindir" && cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
+  cp "$pin/build/sensorbench" "$bin.tmp" && mv "$bin.tmp" "$bin"
 fi
 # This tree's build, which the reports need (see the header).
 if [[ ! -x build/sensorbench ]]; then
