@@ -22,13 +22,16 @@
 # core idles at a block's end (`lane` below).
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
-# cell, --lanes cells at once, niced so builds and tests keep the machine usable.
+# cell (--threads), --lanes cells at once, niced so builds and tests keep the machine usable.
+# `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
+# thread over the 10k env steps session 30 measured: a tpil cell (3.6 hours at one thread) then
+# takes about 2.3 hours and can fit in a session.
 #
 # The binary is pinned to COMMIT: built once in a worktree (/work/pin/COMMIT; its presets are
 # that commit's too) and copied to /work/bin/sensorbench-COMMIT (SENSORBENCH_BIN_DIR moves
 # /work/bin), so rebuilding this tree never changes a running cell.
 #
-#   scripts/campaign.sh COMMIT [--lanes N] [--steps N] [--preset P] [--plan]
+#   scripts/campaign.sh COMMIT [--lanes N] [--threads N] [--steps N] [--preset P] [--plan]
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
 #   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
@@ -44,7 +47,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-usage() { echo "usage: $0 COMMIT [--lanes N] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
+usage() { echo "usage: $0 COMMIT [--lanes N] [--threads N] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
 
 # The progress table: one row per cell directory under runs/main (and shipped ones), from status.json.
 progress() {
@@ -200,17 +203,19 @@ shift
 # last checkpoint. A block holding dadac-as or tpil, whose checkpoints hold their replay buffer
 # (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
 # cells ran 1.5-2x slower per step (results/README, session 29).
-lanes=2 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000
+lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
+    --threads) threads=${2:?}; shift 2 ;;
     --steps) steps=${2:?}; shift 2 ;;
     --preset) preset=${2:?}; shift 2 ;;
     --plan) plan=1; shift ;;
     *) usage ;;
   esac
 done
-[[ $lanes =~ ^[1-9][0-9]*$ && $steps =~ ^[1-9][0-9]*$ ]] || { echo "campaign: --lanes and --steps take positive integers" >&2; exit 2; }
+[[ $lanes =~ ^[1-9][0-9]*$ && $threads =~ ^[1-9][0-9]*$ && $steps =~ ^[1-9][0-9]*$ ]] ||
+  { echo "campaign: --lanes, --threads and --steps take positive integers" >&2; exit 2; }
 
 bindir=${SENSORBENCH_BIN_DIR:-/work/bin}
 bin=$bindir/sensorbench-$commit
@@ -306,7 +311,7 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
     while IFS=$'\t' read -r k _ _ _ _ state dir; do
       [[ $state == "done" || $state == running ]] && continue
       mkdir -p "$dir" && rc=0
-      nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads 1 --quiet >>"$dir/log.txt" 2>&1 || rc=$?
+      nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads "$threads" --quiet >>"$dir/log.txt" 2>&1 || rc=$?
       ((rc == 3)) && continue  # another lane has it
       ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
       { flock 9; ship; report_main; } 9>runs/main/.ship.lock

@@ -4,9 +4,10 @@
 # Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
 # runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
 # in the goal's order, the main figure's block checkpoints every 10,000 env steps and the others
-# every 2,000, the builds' lock is released before the cells run, and the pinned binary never
-# writes the report (this tree has no build/ here: the pin's older report would drop
-# results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
+# every 2,000, each cell runs at --threads (1 unless told), the builds' lock is released before
+# the cells run, and the pinned binary never writes the report (this tree has no build/ here:
+# the pin's older report would drop results/main's newer columns). Exit 0 when all hold, 1 with
+# the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -30,11 +31,11 @@ cat >"$t/bin/sensorbench-fake" <<'FAKE'
 [[ $1 == report ]] && echo "$*" >>pin-reports
 [[ $1 == matrix ]] || exit 0
 shift
-envs= methods= views= seeds=1 cell=-1 plan=0 every=none
+envs= methods= views= seeds=1 cell=-1 plan=0 every=none threads=none
 while (($#)); do
   case $1 in
     --envs) envs=$2; shift ;; --methods) methods=$2; shift ;; --views) views=$2; shift ;;
-    --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --plan) plan=1 ;;
+    --seeds) seeds=$2; shift ;; --cell) cell=$2; shift ;; --threads) threads=$2; shift ;; --plan) plan=1 ;;
     --set) [[ $2 == run.checkpoint_every=* ]] && every=${2#*=}; shift ;;
   esac
   shift
@@ -57,6 +58,7 @@ exec 8>"$d.claim"; flock -n 8 || exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
 echo "$d $every" >>cadences
+echo "$d $threads" >>threads
 if [[ $d == runs/main/cheetah/vmail/d3a90e-45/seed1 ]]; then
   for ((i = 0; i < 300; ++i)); do grep -q '^start runs/main/cheetah/sensor/.*/seed[12] ' events && break; sleep 0.1; done
 else
@@ -116,6 +118,12 @@ first_sensor_medium=$(first 'runs/main/cheetah/sensor/d4a80e-30/seed[12]')
 # their checkpoints hold their replay buffer), every 2,000 elsewhere.
 bad=$(awk '{m = $1; sub("^runs/main/[a-z]*/", "", m); sub("/.*", "", m); want = m ~ /^(vmail-as|dadac-as|tpil|disentangail|bc)$/ && $1 ~ /d5a60e-20/ ? 10000 : 2000; if ($2 != want) print $1, $2, "not", want}' cadences)
 [[ -z $bad ]] || fail "a cell checkpoints at the wrong cadence: $(head -1 <<<"$bad")"
+bad=$(awk '$2 != 1' threads)
+[[ -z $bad ]] || fail "a cell ran at other than one thread by default: $(head -1 <<<"$bad")"
+# --threads reaches the cells: one cell undone, the campaign again at one lane of two threads.
+rm runs/main/walker/bc/d5a60e-20/seed2/done
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --threads 2 >log2 2>&1 || { cat log2 >&2; fail "the campaign at --threads 2 exited non-zero"; }
+[[ $(tail -1 threads) == "runs/main/walker/bc/d5a60e-20/seed2 2" ]] || fail "--threads 2 did not reach the rerun cell: $(tail -1 threads)"
 [[ ! -e build-lock-held ]] || fail "the build lock was still held while a cell ran: $(head -1 build-lock-held)"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
