@@ -7,25 +7,31 @@
 # not).
 #   scripts/session-lanes.sh            start everything below in the background
 #   scripts/session-lanes.sh --list     print what it would start
-# In flight (after session 30):
+# In flight (after session 32):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
-#                    build/ or /work/bin/, as in sessions 17, 22, 25, 27 and 30) the campaign
+#                    build/ or /work/bin/, as in sessions 17, 22, 25, 27, 30 and 32) the campaign
 #                    restores its finished cells (and robustness evaluations) from results/,
 #                    rebuilds its pin in /work/pin/ae41b3d (about 8 minutes on 2 cores) and builds
 #                    this tree for the reports. ae41b3d's training code is 45375a6's but for
-#                    agent.disc_input (off by default). At session 30's end: cheetah's Table 1
-#                    done at three seeds, sensor and vmail-as from d1a120e-30 done with their
-#                    robustness evaluations, the tune study and both its seed-1 checks
-#                    (results/tune); cheetah's main-figure block from Hard: vmail-as, dadac-as,
-#                    disentangail and bc at seeds 0-2, tpil at seed 0; walker's vmail from Expert
-#                    and Hard at seed 0. In flight: walker's sensor from Hard and vmail from
-#                    Medium (seed 0), then the rest of walker's blocks. Cheetah's tpil at seeds 1-2
-#                    (checkpoints at 30k and 10k) come first in the lanes' order, but take about
-#                    3.6 core-hours each, more than a session: on a machine that survived, let the
-#                    lanes run them; on a new one they start over, and holding their claims
-#                    (flock -n runs/main/cheetah/tpil/d5a60e-20/seedK.claim sleep 30000 &, before
-#                    starting the campaign) lets the lanes run walker's cells instead (session 30).
+#                    agent.disc_input (off by default). Finished: cheetah's Table 1 at three
+#                    seeds, sensor and vmail-as from d1a120e-30 with their robustness
+#                    evaluations, the tune study and both its seed-1 checks (results/tune);
+#                    cheetah's main-figure block from Hard at seeds 0-2 but tpil at seeds 1-2;
+#                    walker's block a at seed 0 but for the cells named below. Left: walker's
+#                    block a at seed 0 (sensor from Medium, sensor from Expert for the
+#                    consistency row; sensor and vmail from Easy unless session 32 finished them,
+#                    results/main/progress.md says), then walker's block b, then walker's seeds
+#                    1-2. Cheetah's tpil at seeds 1-2 come first in the lanes' order, but take
+#                    about 3.6 core-hours each at one thread, more than a session: holding their
+#                    claims (flock -n runs/main/cheetah/tpil/d5a60e-20/seedK.claim sleep 30000 &,
+#                    before starting the campaign) lets the lanes run walker's cells instead
+#                    (sessions 30-32); on a machine that outlives a session, or with a session
+#                    of its own, `scripts/campaign.sh ae41b3d --lanes 1 --threads 2` runs one of
+#                    them on both cores (about 2.3 hours by session 30's 10k-step stretch).
+#                    Claims held the same way steer the lanes past cells that cannot finish in
+#                    the time left (session 32 held walker's sensor from Medium and Expert and
+#                    its dadac-as, tpil and disentangail, so that the lanes ran the cells that fit).
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
