@@ -26,12 +26,15 @@
 # `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
 # thread over the 10k env steps session 30 measured: a tpil cell (3.6 hours at one thread) then
 # takes about 2.3 hours and can fit in a session.
+# `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
+# before TIME at the pace of its env and method's finished cells (`fits` below), so that a
+# session whose machine ends at TIME runs the cells that fit rather than ones it would lose.
 #
 # The binary is pinned to COMMIT: built once in a worktree (/work/pin/COMMIT; its presets are
 # that commit's too) and copied to /work/bin/sensorbench-COMMIT (SENSORBENCH_BIN_DIR moves
 # /work/bin), so rebuilding this tree never changes a running cell.
 #
-#   scripts/campaign.sh COMMIT [--lanes N] [--threads N] [--steps N] [--preset P] [--plan]
+#   scripts/campaign.sh COMMIT [--lanes N] [--threads N] [--until TIME] [--steps N] [--preset P] [--plan]
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
 #   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
@@ -47,7 +50,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-usage() { echo "usage: $0 COMMIT [--lanes N] [--threads N] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
+usage() { echo "usage: $0 COMMIT [--lanes N] [--threads N] [--until TIME] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
 
 # The progress table: one row per cell directory under runs/main (and shipped ones), from status.json.
 progress() {
@@ -203,7 +206,7 @@ shift
 # last checkpoint. A block holding dadac-as or tpil, whose checkpoints hold their replay buffer
 # (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
 # cells ran 1.5-2x slower per step (results/README, session 29).
-lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000
+lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000 until_s=
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -211,6 +214,9 @@ while (($#)); do
     --steps) steps=${2:?}; shift 2 ;;
     --preset) preset=${2:?}; shift 2 ;;
     --plan) plan=1; shift ;;
+    --until)
+      until_s=$(date -d "${2:?}" +%s 2>/dev/null) || { echo "campaign: --until takes a time that date -d reads (23:30, '2 hours'), not '$2'" >&2; exit 2; }
+      shift 2 ;;
     *) usage ;;
   esac
 done
@@ -297,6 +303,37 @@ extras() {
   { flock 9; ship; report_main; } 9>runs/main/.ship.lock
 }
 
+# ENV METHOD (globs): the median wall seconds per env step of the finished cells under
+# runs/main/ENV/METHOD (restored from results/ on a new machine); empty when there are none.
+# status.json is written with two-space indents: "env_steps" at the top level.
+pace_of() {
+  local f
+  for f in runs/main/$1/$2/*/seed*/status.json; do
+    if [[ -f $f ]] && grep -q '"state": "finished"' "$f"; then
+      awk '/^  "env_steps":/ { s = $2 + 0 } /^  "wall_s":/ { w = $2 + 0 } END { if (s > 0) print w / s }' "$f"
+    fi
+  done | sort -g | awk '{ v[NR] = $1 } END { if (NR) print NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
+}
+
+# DIR ENV METHOD: whether the cell can end before --until (always, without it): its env steps
+# past its checkpoint ("env_steps" in status.json's "last_checkpoint") at the pace of its env
+# and method's finished cells, or of its method's on any env where its env has none (walker
+# after cheetah). Those ran at one thread beside another lane, so a cell at --threads 2 is
+# estimated long. With no finished cell to go by it runs. A skipped cell gets a line in the log.
+fits() {
+  [[ -z $until_s ]] && return 0
+  local dir=$1 pace past=0 need left
+  pace=$(pace_of "$2" "$3")
+  [[ -n $pace ]] || pace=$(pace_of '*' "$3")
+  [[ -n $pace ]] || return 0
+  [[ -f $dir/status.json ]] && past=$(awk '/^    "env_steps":/ { s = $2 + 0 } END { print s + 0 }' "$dir/status.json")
+  need=$(awk -v p="$pace" -v n="$((steps - past))" 'BEGIN { printf "%d", p * (n > 0 ? n : 0) }')
+  left=$((until_s - $(date +%s)))
+  ((need <= left)) && return 0
+  echo "campaign: $(date -u +%FT%TZ) $dir skipped: about $((need / 60)) min at its finished cells' pace, $((left > 0 ? left / 60 : 0)) min left before --until" >&2
+  return 1
+}
+
 # One lane: walks the ordered list of blocks and runs their unfinished cells one at a time
 # (`matrix ... --cell K`); a cell another lane holds is skipped (matrix's claim file: the cell
 # exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
@@ -304,12 +341,13 @@ extras() {
 # at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
 # lane at a time.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
-  local spec k state dir rc args
+  local spec k env method state dir rc args
   for spec in "$@"; do
     block_args "$spec"
     # --plan: cell, env, method, view, seed, state, dir (one header line).
-    while IFS=$'\t' read -r k _ _ _ _ state dir; do
+    while IFS=$'\t' read -r k env method _ _ state dir; do
       [[ $state == "done" || $state == running ]] && continue
+      fits "$dir" "$env" "$method" || continue
       mkdir -p "$dir" && rc=0
       nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads "$threads" --quiet >>"$dir/log.txt" 2>&1 || rc=$?
       ((rc == 3)) && continue  # another lane has it

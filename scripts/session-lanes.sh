@@ -31,7 +31,9 @@
 #                    them on both cores (about 2.3 hours by session 30's 10k-step stretch).
 #                    Claims held the same way steer the lanes past cells that cannot finish in
 #                    the time left (session 32 held walker's sensor from Medium and Expert and
-#                    its dadac-as, tpil and disentangail, so that the lanes ran the cells that fit).
+#                    its dadac-as, tpil and disentangail, so that the lanes ran the cells that
+#                    fit); since session 32, campaign.sh --until TIME (the session's end less
+#                    the shipping) does that from the finished cells' pace.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on

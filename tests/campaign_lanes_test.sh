@@ -4,10 +4,10 @@
 # Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
 # runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
 # in the goal's order, the main figure's block checkpoints every 10,000 env steps and the others
-# every 2,000, each cell runs at --threads (1 unless told), the builds' lock is released before
-# the cells run, and the pinned binary never writes the report (this tree has no build/ here:
-# the pin's older report would drop results/main's newer columns). Exit 0 when all hold, 1 with
-# the first failed check named.
+# every 2,000, each cell runs at --threads (1 unless told), --until skips the cells that cannot
+# end in time, the builds' lock is released before the cells run, and the pinned binary never
+# writes the report (this tree has no build/ here: the pin's older report would drop
+# results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -124,6 +124,25 @@ bad=$(awk '$2 != 1' threads)
 rm runs/main/walker/bc/d5a60e-20/seed2/done
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --threads 2 >log2 2>&1 || { cat log2 >&2; fail "the campaign at --threads 2 exited non-zero"; }
 [[ $(tail -1 threads) == "runs/main/walker/bc/d5a60e-20/seed2 2" ]] || fail "--threads 2 did not reach the rerun cell: $(tail -1 threads)"
+# --until: a cell starts only if it can end in time at the pace of its env and method's finished
+# cells. Walker tpil's here: 0.1 s an env step, 500 minutes a cell, so seed 1 is skipped and seed 2,
+# resumed from a checkpoint at 290k (17 minutes), starts; walker dadac-as has no finished cell, so
+# cheetah's pace (500 minutes) skips it; bc has none on either env, so it runs.
+finished='{\n  "env_steps": 300000,\n  "state": "finished",\n  "wall_s": 30000.0\n}\n'
+printf "$finished" >runs/main/walker/tpil/d5a60e-20/seed0/status.json
+printf "$finished" >runs/main/cheetah/dadac-as/d5a60e-20/seed0/status.json
+printf '{\n  "env_steps": 295000,\n  "last_checkpoint": {\n    "env_steps": 290000\n  },\n  "state": "running",\n  "wall_s": 29500.0\n}\n' \
+  >runs/main/walker/tpil/d5a60e-20/seed2/status.json
+rm runs/main/walker/{tpil/d5a60e-20/seed1,tpil/d5a60e-20/seed2,dadac-as/d5a60e-20/seed1,bc/d5a60e-20/seed1}/done
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "60 min" >log3 2>&1 || { cat log3 >&2; fail "the campaign with --until exited non-zero"; }
+started() { grep -c "^start runs/main/walker/$1 " events || true; }
+[[ $(started tpil/d5a60e-20/seed1) == 1 && $(started dadac-as/d5a60e-20/seed1) == 1 ]] || fail "--until started a cell that cannot end in time"
+grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 500 min' log3 || fail "--until did not say why it skipped walker tpil seed 1: $(grep skipped log3 | head -1)"
+[[ $(started tpil/d5a60e-20/seed2) == 2 && $(started bc/d5a60e-20/seed1) == 2 ]] || fail "--until skipped a cell that can end in time, or one with no pace to go by"
+set +e
+out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
+set -e
+[[ $rc == 2 && -z $out && $(wc -l <err) == 1 ]] || fail "--until 'not a time' gave exit $rc, stderr '$(cat err)'"
 [[ ! -e build-lock-held ]] || fail "the build lock was still held while a cell ran: $(head -1 build-lock-held)"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
