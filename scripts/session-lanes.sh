@@ -5,8 +5,11 @@
 # under this file's nice -n 10). Logs in /tmp/lanes/. Never start it twice at once: two
 # processes on one run directory would corrupt it (matrix cells are locked; the lanes' runs are
 # not).
-#   scripts/session-lanes.sh            start everything below in the background
-#   scripts/session-lanes.sh --list     print what it would start
+#   scripts/session-lanes.sh [--until TIME]   start everything below in the background; with
+#                                             --until, the campaign starts only the cells that
+#                                             can end before TIME (the session's end less ~10
+#                                             minutes for the last report and commit)
+#   scripts/session-lanes.sh --list           print what it would start
 # In flight (after session 32):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
@@ -42,8 +45,14 @@
 # combo2-camhead1-D4 (scripts/issue15-study.sh 5395550 combo2-camhead1-D4 cheetah 100000).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+until=()
+if [[ ${1:-} == --until ]]; then
+  date -d "${2:?}" >/dev/null 2>&1 || { echo "session-lanes: --until takes a time that date -d reads, not '$2'" >&2; exit 2; }
+  until=(--until "$(printf %q "$2")")
+  shift 2
+fi
 jobs=(
-  "campaign|nice -n 10 scripts/campaign.sh ae41b3d --lanes 2"
+  "campaign|nice -n 10 scripts/campaign.sh ae41b3d --lanes 2 ${until[*]}"
 )
 mkdir -p /tmp/lanes
 for j in "${jobs[@]}"; do
