@@ -308,6 +308,7 @@ extras() {
 # status.json is written with two-space indents: "env_steps" at the top level.
 pace_of() {
   local f
+  # shellcheck disable=SC2231  # unquoted on purpose: ENV may be the glob '*'
   for f in runs/main/$1/$2/*/seed*/status.json; do
     if [[ -f $f ]] && grep -q '"state": "finished"' "$f"; then
       awk '/^  "env_steps":/ { s = $2 + 0 } /^  "wall_s":/ { w = $2 + 0 } END { if (s > 0) print w / s }' "$f"
