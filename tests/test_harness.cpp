@@ -197,6 +197,13 @@ TEST(RunLoop, KilledAndResumedRunEndsWithTheSameEvalCsv) {
   EXPECT_EQ(run_binary(with({"--out", b.string()})), 2);
   ASSERT_EQ(run_binary(with({"--out", b.string(), "--resume", "--set", "run.checkpoint_every=300"})), 0);
   EXPECT_EQ(read_json_file(b / "config.json")["resolved"]["run"]["checkpoint_every"], 300);
+  // Both starts are recorded: the first from step 0, the resume from the killed checkpoint's.
+  const json starts = read_json_file(b / "config.json")["starts"];
+  ASSERT_EQ(starts.size(), 2u);
+  EXPECT_EQ(starts[0]["env_step"], 0);
+  EXPECT_TRUE(starts[1]["env_step"] == 400 || starts[1]["env_step"] == 500) << starts[1];
+  EXPECT_EQ(starts[1]["threads"], 1);
+  EXPECT_EQ(read_json_file(a / "config.json")["starts"].size(), 1u);
   const json finished = read_json_file(b / "status.json"), alone = read_json_file(a / "status.json");
   EXPECT_EQ(finished["state"], "finished");
   ASSERT_TRUE(finished["cpu_s"].is_number());

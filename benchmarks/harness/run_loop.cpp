@@ -411,6 +411,11 @@ void run_training(const RunRequest& req) {
                            {"prior_expert_view", req.data.prior_expert_view.string()},
                            {"prior_agent_view", req.data.prior_agent_view.string()}}}};
   if (existing) record["resumed_from_env_step"] = st.env_steps;
+  // `resolved` holds this start's threads only (a resume may change them); each start is kept
+  // so that a cell's wall pace can be read against the threads it ran with.
+  json starts = existing ? read_json_file(config_file).value("starts", json::array()) : json::array();
+  starts.push_back({{"env_step", st.env_steps}, {"threads", run["threads"]}, {"git_commit", record["git_commit"]}});
+  record["starts"] = starts;
   write_json_file(config_file, record);
   write_json_file(dir / "status.json", {{"state", "running"}, {"env_steps", st.env_steps}, {"total_env_steps", total}});
 
