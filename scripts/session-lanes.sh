@@ -47,7 +47,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 until=()
 if [[ ${1:-} == --until ]]; then
-  date -d "${2:?}" >/dev/null 2>&1 || { echo "session-lanes: --until takes a time that date -d reads, not '$2'" >&2; exit 2; }
+  [[ $# -ge 2 ]] && date -d "$2" >/dev/null 2>&1 || { echo "session-lanes: --until takes a time that date -d reads, not '${2:-}'" >&2; exit 2; }
   until=(--until "$(printf %q "$2")")
   shift 2
 fi

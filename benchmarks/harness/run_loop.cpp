@@ -347,8 +347,8 @@ void run_training(const RunRequest& req) {
   const agents::MethodInfo& method = find_method(config["method"]);
   if (existing && !req.resume)
     throw UsageError("run directory '" + dir.string() + "' already holds a run; pass --resume to continue it");
+  const json stored = existing ? read_json_file(config_file) : json::object();
   if (existing) {
-    json stored = read_json_file(config_file);
     json stored_resolved = stored.value("resolved", json::object());
     const std::vector<std::string> changes = config_changes(stored_resolved, config, older_run_defaults(method));
     if (!changes.empty()) throw UsageError("--resume with a different config than the stored run's (" + changes.front() + ")");
@@ -413,7 +413,7 @@ void run_training(const RunRequest& req) {
   if (existing) record["resumed_from_env_step"] = st.env_steps;
   // `resolved` holds this start's threads only (a resume may change them); each start is kept
   // so that a cell's wall pace can be read against the threads it ran with.
-  json starts = existing ? read_json_file(config_file).value("starts", json::array()) : json::array();
+  json starts = stored.value("starts", json::array());
   starts.push_back({{"env_step", st.env_steps}, {"threads", run["threads"]}, {"git_commit", record["git_commit"]}});
   record["starts"] = starts;
   write_json_file(config_file, record);
