@@ -29,12 +29,15 @@
 # `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
 # before TIME at the pace of its env and method's finished cells (`fits` below), so that a
 # session whose machine ends at TIME runs the cells that fit rather than ones it would lose.
+# `--fill` (with --until): once no cell left fits, a lane goes on with the next unfinished cell
+# in the order above anyway, rather than idle to the session's end; that cell goes on from its
+# checkpoints in the next session if the machine keeps runs/ (and is lost with it otherwise).
 #
 # The binary is pinned to COMMIT: built once in a worktree (/work/pin/COMMIT; its presets are
 # that commit's too) and copied to /work/bin/sensorbench-COMMIT (SENSORBENCH_BIN_DIR moves
 # /work/bin), so rebuilding this tree never changes a running cell.
 #
-#   scripts/campaign.sh COMMIT [--lanes N] [--threads N] [--until TIME] [--steps N] [--preset P] [--plan]
+#   scripts/campaign.sh COMMIT [--lanes N] [--threads N] [--until TIME [--fill]] [--steps N] [--preset P] [--plan]
 #   scripts/campaign.sh --progress      # the progress table (results/main/progress.md)
 #   scripts/campaign.sh --report        # ship the finished cells and write results/main now
 #
@@ -50,7 +53,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-usage() { echo "usage: $0 COMMIT [--lanes N] [--threads N] [--until TIME] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
+usage() { echo "usage: $0 COMMIT [--lanes N] [--threads N] [--until TIME [--fill]] [--steps N] [--preset P] [--plan] | $0 --progress" >&2; exit 2; }
 
 # The progress table: one row per cell directory under runs/main (and shipped ones), from status.json.
 progress() {
@@ -206,7 +209,7 @@ shift
 # last checkpoint. A block holding dadac-as or tpil, whose checkpoints hold their replay buffer
 # (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
 # cells ran 1.5-2x slower per step (results/README, session 29).
-lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000 until_s=
+lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000 until_s= fill=0
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -214,6 +217,7 @@ while (($#)); do
     --steps) steps=${2:?}; shift 2 ;;
     --preset) preset=${2:?}; shift 2 ;;
     --plan) plan=1; shift ;;
+    --fill) fill=1; shift ;;
     --until)
       until_s=$(date -d "${2:?}" +%s 2>/dev/null) || { echo "campaign: --until takes a time that date -d reads (23:30, '2 hours'), not '$2'" >&2; exit 2; }
       shift 2 ;;
@@ -222,6 +226,7 @@ while (($#)); do
 done
 [[ $lanes =~ ^[1-9][0-9]*$ && $threads =~ ^[1-9][0-9]*$ && $steps =~ ^[1-9][0-9]*$ ]] ||
   { echo "campaign: --lanes, --threads and --steps take positive integers" >&2; exit 2; }
+((fill == 0)) || [[ -n $until_s ]] || { echo "campaign: --fill goes with --until (without it every cell starts anyway)" >&2; exit 2; }
 
 bindir=${SENSORBENCH_BIN_DIR:-/work/bin}
 bin=$bindir/sensorbench-$commit
@@ -340,21 +345,29 @@ fits() {
 # exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
 # other to finish a block's last cell (with one `matrix --jobs 2` per block, a 2-core-hour cell
 # at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
-# lane at a time.
+# lane at a time. With --fill, a second walk once the first found nothing more that fits: the
+# cells --until skipped, in order.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
-  local spec k env method state dir rc args
-  for spec in "$@"; do
-    block_args "$spec"
-    # --plan: cell, env, method, view, seed, state, dir (one header line).
-    while IFS=$'\t' read -r k env method _ _ state dir; do
-      [[ $state == "done" || $state == running ]] && continue
-      fits "$dir" "$env" "$method" || continue
-      mkdir -p "$dir" && rc=0
-      nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads "$threads" --quiet >>"$dir/log.txt" 2>&1 || rc=$?
-      ((rc == 3)) && continue  # another lane has it
-      ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
-      { flock 9; ship; report_main; } 9>runs/main/.ship.lock
-    done < <("$bin" "${args[@]}" --plan | tail -n +2)
+  local spec k env method state dir rc args walk
+  for walk in fit fill; do
+    [[ $walk == fill ]] && { ((fill)) || break; }
+    for spec in "$@"; do
+      block_args "$spec"
+      # --plan: cell, env, method, view, seed, state, dir (one header line).
+      while IFS=$'\t' read -r k env method _ _ state dir; do
+        [[ $state == "done" || $state == running ]] && continue
+        if [[ $walk == fit ]]; then
+          fits "$dir" "$env" "$method" || continue
+        else
+          echo "campaign: $(date -u +%FT%TZ) $dir started by --fill (it goes on from its checkpoints next session)" >&2
+        fi
+        mkdir -p "$dir" && rc=0
+        nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads "$threads" --quiet >>"$dir/log.txt" 2>&1 || rc=$?
+        ((rc == 3)) && continue  # another lane has it
+        ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
+        { flock 9; ship; report_main; } 9>runs/main/.ship.lock
+      done < <("$bin" "${args[@]}" --plan | tail -n +2)
+    done
   done
 }
 

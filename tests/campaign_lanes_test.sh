@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# scripts/campaign.sh from an empty runs/, with a stand-in binary whose cells take a moment:
-# every one of the 80 cells runs exactly once, in lanes, both lanes work, seed 0 of cheetah's
-# Table 1 comes before its seeds 1-2, a lane goes on to the next block while the other still
-# runs the last cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come
-# in the goal's order, the main figure's block checkpoints every 10,000 env steps and the others
-# every 2,000, each cell runs at --threads (1 unless told), --until skips the cells that cannot
-# end in time, the builds' lock is released before the cells run, and the pinned binary never
-# writes the report (this tree has no build/ here: the pin's older report would drop
-# results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
+# scripts/campaign.sh from an empty runs/, with a stand-in binary whose cells take a moment: every
+# one of the 80 cells runs exactly once, in lanes, both lanes work, seed 0 of cheetah's Table 1
+# comes before its seeds 1-2, a lane goes on to the next block while the other still runs the last
+# cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come in the goal's
+# order, the main figure's block checkpoints every 10,000 env steps and the others every 2,000, each
+# cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
+# runs them once nothing else fits, the builds' lock is released before the cells run, and the
+# pinned binary never writes the report (this tree has no build/ here: the pin's older report would
+# drop results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -139,10 +139,21 @@ started() { grep -c "^start runs/main/walker/$1 " events || true; }
 [[ $(started tpil/d5a60e-20/seed1) == 1 && $(started dadac-as/d5a60e-20/seed1) == 1 ]] || fail "--until started a cell that cannot end in time"
 grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 500 min' log3 || fail "--until did not say why it skipped walker tpil seed 1: $(grep skipped log3 | head -1)"
 [[ $(started tpil/d5a60e-20/seed2) == 2 && $(started bc/d5a60e-20/seed1) == 2 ]] || fail "--until skipped a cell that can end in time, or one with no pace to go by"
+# --fill: once nothing left fits, a lane starts the cells --until skipped, in order, after the
+# ones that fit (bc seed 1, undone again; one lane, so the order is the lane's own).
+rm runs/main/walker/bc/d5a60e-20/seed1/done
+n=$(wc -l <events)
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --until "60 min" --fill >log4 2>&1 || { cat log4 >&2; fail "the campaign with --fill exited non-zero"; }
+order=$(tail -n +$((n + 1)) events | awk '/^start/ { sub("runs/main/walker/", "", $2); printf "%s ", $2 }')
+[[ $order == "bc/d5a60e-20/seed1 dadac-as/d5a60e-20/seed1 tpil/d5a60e-20/seed1 " ]] ||
+  fail "--fill started '$order', not bc seed 1 (it fits), then dadac-as and tpil seed 1 (skipped by --until)"
+grep -q 'walker/tpil/d5a60e-20/seed1 started by --fill' log4 || fail "--fill did not say which cell it started past --until"
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
+out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
 set -e
 [[ $rc == 2 && -z $out && $(wc -l <err) == 1 ]] || fail "--until 'not a time' gave exit $rc, stderr '$(cat err)'"
+[[ $rc2 == 2 && -z $out2 && $(wc -l <err2) == 1 ]] || fail "--fill without --until gave exit $rc2, stderr '$(cat err2)'"
 [[ ! -e build-lock-held ]] || fail "the build lock was still held while a cell ran: $(head -1 build-lock-held)"
 [[ ! -e pin-reports ]] || fail "the pinned binary wrote the report: $(head -1 pin-reports)"
 grep -q 'no build/sensorbench: report skipped' log || fail "the campaign did not say that it skipped the report"
