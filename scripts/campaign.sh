@@ -363,7 +363,11 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
         fi
         mkdir -p "$dir" && rc=0
         nice -n 5 "$bin" "${args[@]}" --cell "$k" --threads "$threads" --quiet >>"$dir/log.txt" 2>&1 || rc=$?
-        ((rc == 3)) && continue  # another lane has it
+        if ((rc == 3)); then  # another lane has it
+          # The fill line above went out before the claim: say it did not start after all.
+          [[ $walk == fill ]] && echo "campaign: $(date -u +%FT%TZ) $dir held by another lane: --fill did not start it" >&2
+          continue
+        fi
         ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
         { flock 9; ship; report_main; } 9>runs/main/.ship.lock
       done < <("$bin" "${args[@]}" --plan | tail -n +2)

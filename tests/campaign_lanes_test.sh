@@ -5,7 +5,7 @@
 # cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come in the goal's
 # order, the main figure's block checkpoints every 10,000 env steps and the others every 2,000, each
 # cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
-# runs them once nothing else fits, the builds' lock is released before the cells run, and the
+# runs them once nothing else fits (and says so when another lane claimed one first), the builds' lock is released before the cells run, and the
 # pinned binary never writes the report (this tree has no build/ here: the pin's older report would
 # drop results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
@@ -55,6 +55,8 @@ mkdir -p "$(dirname "$d")"
 # Shared: the campaign holds the builds' lock exclusively; the other lane's check does not.
 flock -n -s "$SENSORBENCH_BIN_DIR/.build.lock" true || echo "$d" >>build-lock-held
 exec 8>"$d.claim"; flock -n 8 || exit 3
+# FAKE_CLAIMED_LATE: another lane claims this cell between the plan and the run (exit 3).
+[[ $d == "${FAKE_CLAIMED_LATE:-}" ]] && exit 3
 [[ -f $d/done ]] && exit 0
 echo "start $d $PPID" >>events
 echo "$d $every" >>cadences
@@ -148,6 +150,11 @@ order=$(tail -n +$((n + 1)) events | awk '/^start/ { sub("runs/main/walker/", ""
 [[ $order == "bc/d5a60e-20/seed1 dadac-as/d5a60e-20/seed1 tpil/d5a60e-20/seed1 " ]] ||
   fail "--fill started '$order', not bc seed 1 (it fits), then dadac-as and tpil seed 1 (skipped by --until)"
 grep -q 'walker/tpil/d5a60e-20/seed1 started by --fill' log4 || fail "--fill did not say which cell it started past --until"
+# A fill cell another lane claims after the plan: the lane says it did not start it, and goes on.
+rm runs/main/walker/{tpil,dadac-as}/d5a60e-20/seed1/done
+FAKE_CLAIMED_LATE=runs/main/walker/dadac-as/d5a60e-20/seed1 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --until "60 min" --fill >log5 2>&1 || { cat log5 >&2; fail "the campaign with a late claim exited non-zero"; }
+grep -q 'walker/dadac-as/d5a60e-20/seed1 held by another lane: --fill did not start it' log5 || fail "--fill did not say that another lane held dadac-as seed 1"
+[[ -f runs/main/walker/tpil/d5a60e-20/seed1/done ]] || fail "--fill stopped at the cell another lane held"
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
 out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
