@@ -5,9 +5,10 @@
 # cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come in the goal's
 # order, the main figure's block checkpoints every 10,000 env steps and the others every 2,000, each
 # cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
-# runs them once nothing else fits (and says so when another lane claimed one first), the builds' lock is released before the cells run, and the
-# pinned binary never writes the report (this tree has no build/ here: the pin's older report would
-# drop results/main's newer columns). Exit 0 when all hold, 1 with the first failed check named.
+# runs them once nothing else fits (and says so when another lane claimed one first), the builds'
+# lock is released before the cells run, and the pinned binary never writes the report (this tree
+# has no build/ here: the pin's older report would drop results/main's newer columns). Exit 0 when
+# all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
