@@ -324,19 +324,23 @@ pace_of() {
 # DIR ENV METHOD: whether the cell can end before --until (always, without it): its env steps
 # past its checkpoint ("env_steps" in status.json's "last_checkpoint") at the pace of its env
 # and method's finished cells, or of its method's on any env where its env has none (walker
-# after cheetah). Those ran at one thread beside another lane, so a cell at --threads 2 is
-# estimated long. With no finished cell to go by it runs. A skipped cell gets a line in the log.
+# after cheetah). Those ran at one thread beside another lane; a cell at --threads 2 or more
+# is taken to run 1.4x faster (session 30's one measure: tpil, one cell on both cores against
+# one thread beside another lane, over 10k env steps). With no finished cell to go by it runs.
+# A skipped cell gets a line in the log.
 fits() {
   [[ -z $until_s ]] && return 0
   local dir=$1 pace past=0 need left
   pace=$(pace_of "$2" "$3")
   [[ -n $pace ]] || pace=$(pace_of '*' "$3")
   [[ -n $pace ]] || return 0
+  local at="its finished cells' pace"
+  ((threads > 1)) && { pace=$(awk -v p="$pace" 'BEGIN { print p / 1.4 }'); at="1.4x $at at --threads $threads"; }
   [[ -f $dir/status.json ]] && past=$(awk '/^    "env_steps":/ { s = $2 + 0 } END { print s + 0 }' "$dir/status.json")
   need=$(awk -v p="$pace" -v n="$((steps - past))" 'BEGIN { printf "%d", p * (n > 0 ? n : 0) }')
   left=$((until_s - $(date +%s)))
   ((need <= left)) && return 0
-  echo "campaign: $(date -u +%FT%TZ) $dir skipped: about $((need / 60)) min at its finished cells' pace, $((left > 0 ? left / 60 : 0)) min left before --until" >&2
+  echo "campaign: $(date -u +%FT%TZ) $dir skipped: about $((need / 60)) min at $at, $((left > 0 ? left / 60 : 0)) min left before --until" >&2
   return 1
 }
 

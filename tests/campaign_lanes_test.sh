@@ -156,6 +156,10 @@ rm runs/main/walker/{tpil,dadac-as}/d5a60e-20/seed1/done
 FAKE_CLAIMED_LATE=runs/main/walker/dadac-as/d5a60e-20/seed1 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --until "60 min" --fill >log5 2>&1 || { cat log5 >&2; fail "the campaign with a late claim exited non-zero"; }
 grep -q 'walker/dadac-as/d5a60e-20/seed1 held by another lane: --fill did not start it' log5 || fail "--fill did not say that another lane held dadac-as seed 1"
 [[ -f runs/main/walker/tpil/d5a60e-20/seed1/done ]] || fail "--fill stopped at the cell another lane held"
+# At --threads 2 the pace is taken 1.4x faster: tpil's 500 minutes become about 357.
+rm runs/main/walker/tpil/d5a60e-20/seed1/done
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --threads 2 --until "60 min" >log6 2>&1 || { cat log6 >&2; fail "the campaign at --threads 2 with --until exited non-zero"; }
+grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 357 min' log6 || fail "--until at --threads 2 did not take the pace 1.4x faster: $(grep 'tpil/d5a60e-20/seed1 skipped' log6 | head -1)"
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
 out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
