@@ -14,7 +14,7 @@
 #                                             start the next cell anyway (it goes on next
 #                                             session if the machine keeps runs/)
 #   scripts/session-lanes.sh --list           print what it would start
-# In flight (after session 34):
+# In flight (after session 35):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25, 27, 30, 32 and 33) the
@@ -25,11 +25,13 @@
 #                    left: results/main/progress.md and README's "The campaign". Cheetah's tpil
 #                    at seeds 1-2 come first in the lanes' order but take about 3.6 core-hours
 #                    each at one thread, more than a session, so --until skips them; --fill runs
-#                    them in the time the cells that fit leave, and
-#                    `scripts/campaign.sh ae41b3d --lanes 1 --threads 2` runs one on both cores
-#                    (about 2.3 hours by session 30's 10k-step stretch). Holding a cell's claim
-#                    (flock -n runs/main/ENV/METHOD/VIEW/seedK.claim sleep 30000 &, before
-#                    starting the campaign) steers the lanes past it by hand.
+#                    them in the time the cells that fit leave. Where a machine keeps runs/,
+#                    `scripts/campaign.sh ae41b3d --lanes 1` (no --until) resumes the first of
+#                    them beside `... --lanes 1 --until TIME --fill` (session 35); on a fresh
+#                    one `... --lanes 1 --threads 2 --until TIME --fill` estimates a cell at
+#                    1.4x its one-thread pace, so walker's dadac-as (about 2.1 hours so) fits.
+#                    Holding a cell's claim (flock -n runs/main/ENV/METHOD/VIEW/seedK.claim
+#                    sleep 30000 &, before starting the campaign) steers the lanes past it.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
 # b and c (scripts/issue16-runs.sh 40990f6 calibration-a|b|c); round 10's 30k screens
 # (scripts/issue15-screen.sh 10 camhead3|camhead3-seed1); the 100k studies of combo2-camhead1 on
