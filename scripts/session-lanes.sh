@@ -29,7 +29,8 @@
 #                    `scripts/campaign.sh ae41b3d --lanes 1` (no --until) resumes the first of
 #                    them beside `... --lanes 1 --until TIME --fill` (session 35); on a fresh
 #                    one `... --lanes 1 --threads 2 --until TIME --fill` estimates a cell at
-#                    1.4x its one-thread pace, so walker's dadac-as (about 2.1 hours so) fits.
+#                    1.4x its one-thread pace: walker's dadac-as at about 2.1 hours by
+#                    cheetah's pace (walker's disentangail took 97 minutes, cheetah's 62-88).
 #                    Holding a cell's claim (flock -n runs/main/ENV/METHOD/VIEW/seedK.claim
 #                    sleep 30000 &, before starting the campaign) steers the lanes past it.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,
