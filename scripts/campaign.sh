@@ -24,8 +24,8 @@
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell (--threads), --lanes cells at once, niced so builds and tests keep the machine usable.
 # `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
-# thread over the 10k env steps session 30 measured: a tpil cell (3.6 hours at one thread) then
-# takes about 2.3 hours and can fit in a session.
+# thread over the 10k env steps session 30 measured: a tpil cell (280 minutes of wall clock at
+# one thread) then takes about 3.3 hours, still longer than a session.
 # `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
 # before TIME at the pace of its env and method's finished cells (`fits` below), so that a
 # session whose machine ends at TIME runs the cells that fit rather than ones it would lose.
