@@ -210,6 +210,8 @@ shift
 # (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
 # cells ran 1.5-2x slower per step (results/README, session 29).
 lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000 until_s= fill=0
+# How much faster a cell runs at --threads 2 than at one thread beside another lane (fits).
+threaded_speedup=1.4
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -334,10 +336,10 @@ fits() {
   pace=$(pace_of "$2" "$3")
   [[ -n $pace ]] || pace=$(pace_of '*' "$3")
   [[ -n $pace ]] || return 0
-  local at="its finished cells' pace"
-  ((threads > 1)) && { pace=$(awk -v p="$pace" 'BEGIN { print p / 1.4 }'); at="1.4x $at at --threads $threads"; }
+  local speedup=1 at="its finished cells' pace"
+  ((threads > 1)) && speedup=$threaded_speedup at="${threaded_speedup}x $at at --threads $threads"
   [[ -f $dir/status.json ]] && past=$(awk '/^    "env_steps":/ { s = $2 + 0 } END { print s + 0 }' "$dir/status.json")
-  need=$(awk -v p="$pace" -v n="$((steps - past))" 'BEGIN { printf "%d", p * (n > 0 ? n : 0) }')
+  need=$(awk -v p="$pace" -v x="$speedup" -v n="$((steps - past))" 'BEGIN { printf "%d", p / x * (n > 0 ? n : 0) }')
   left=$((until_s - $(date +%s)))
   ((need <= left)) && return 0
   echo "campaign: $(date -u +%FT%TZ) $dir skipped: about $((need / 60)) min at $at, $((left > 0 ? left / 60 : 0)) min left before --until" >&2
