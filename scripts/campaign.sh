@@ -250,8 +250,9 @@ if [[ ! -x build/sensorbench ]]; then
     echo "campaign: building this tree failed: no reports until build/sensorbench exists" >&2
   fi
 fi
-exec 8>&-
+# Restored under the same lock: two campaigns started at once would both copy a run into its .tmp.
 restore
+exec 8>&-
 export OMP_WAIT_POLICY=PASSIVE SENSORBENCH_DATA=${SENSORBENCH_DATA:-$root/data}
 
 # BLOCK (ENVS|METHODS|VIEWS|SEEDS): the matrix arguments of one block, into the caller's array
@@ -302,10 +303,13 @@ extras() {
   local m
   tune_and_ship &
   lanes=$((lanes > 1 ? lanes - 1 : 1)) blocks "cheetah|sensor,vmail-as|d1a120e-30|1"
-  for m in sensor vmail-as; do  # block e's evaluations from the four hard views
-    nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
-      echo "campaign: robustness of $m failed" >&2
-  done
+  # Block e's evaluations from the four hard views, under the report's lock: a second campaign
+  # started beside this one would rewrite the same episodes.csv files.
+  { flock 9
+    for m in sensor vmail-as; do
+      nice -n 5 "$bin" robustness --train-view d1a120e-30 --test-views hard --env cheetah --method "$m" --name main --runs runs ||
+        echo "campaign: robustness of $m failed" >&2
+    done; } 9>runs/main/.ship.lock
   wait
   { flock 9; ship; report_main; } 9>runs/main/.ship.lock
 }

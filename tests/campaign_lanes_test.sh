@@ -5,7 +5,8 @@
 # cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come in the goal's
 # order, the main figure's block checkpoints every 10,000 env steps and the others every 2,000, each
 # cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
-# runs them once nothing else fits (and says so when another lane claimed one first), the builds'
+# runs them once nothing else fits (and says so when another lane claimed one first), two
+# campaigns started at once take turns at the robustness evaluations, the builds'
 # lock is released before the cells run, and the pinned binary never writes the report (this tree
 # has no build/ here: the pin's older report would drop results/main's newer columns). Exit 0 when
 # all hold, 1 with the first failed check named.
@@ -30,6 +31,8 @@ for e in cheetah walker; do for v in d a e; do echo shipped >"$t/results/mi/mi-$
 cat >"$t/bin/sensorbench-fake" <<'FAKE'
 #!/usr/bin/env bash
 [[ $1 == report ]] && echo "$*" >>pin-reports
+# A robustness evaluation logs its start and end and takes half a second.
+if [[ $1 == robustness ]]; then echo "start $$" >>robustness-events; sleep 0.5; echo "end $$" >>robustness-events; exit 0; fi
 [[ $1 == matrix ]] || exit 0
 shift
 envs= methods= views= seeds=1 cell=-1 plan=0 every=none threads=none
@@ -160,6 +163,14 @@ grep -q 'walker/dadac-as/d5a60e-20/seed1 held by another lane: --fill did not st
 rm runs/main/walker/tpil/d5a60e-20/seed1/done
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --threads 2 --until "60 min" >log6 2>&1 || { cat log6 >&2; fail "the campaign at --threads 2 with --until exited non-zero"; }
 grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 357 min' log6 || fail "--until at --threads 2 did not take the pace 1.4x faster: $(grep 'tpil/d5a60e-20/seed1 skipped' log6 | head -1)"
+# Two campaigns started at once: their robustness evaluations take turns (the report's lock).
+: >robustness-events
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log7a 2>&1 & first_campaign=$!
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log7b 2>&1 || { cat log7b >&2; fail "the second of two campaigns at once exited non-zero"; }
+wait $first_campaign || { cat log7a >&2; fail "the first of two campaigns at once exited non-zero"; }
+overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' robustness-events)
+[[ $(grep -c '^start' robustness-events) == 4 && -z $overlap ]] ||
+  fail "two campaigns' robustness evaluations overlapped (line ${overlap:-none} of $(grep -c '^start' robustness-events) starts)"
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
 out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
