@@ -14,7 +14,7 @@
 #                                             start the next cell anyway (it goes on next
 #                                             session if the machine keeps runs/)
 #   scripts/session-lanes.sh --list           print what it would start
-# In flight (after session 35):
+# In flight (after session 36):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25, 27, 30, 32 and 33) the
@@ -22,12 +22,14 @@
 #                    results/, rebuilds its pin in /work/pin/ae41b3d (8-13 minutes on 2 cores)
 #                    and builds this tree for the reports. ae41b3d's training code is 45375a6's
 #                    but for agent.disc_input (off by default). What is finished and what is
-#                    left: results/main/progress.md and README's "The campaign". Cheetah's tpil
-#                    at seeds 1-2 come first in the lanes' order but take about 3.6 core-hours
-#                    each at one thread, more than a session, so --until skips them; --fill runs
-#                    them in the time the cells that fit leave. Where a machine keeps runs/,
-#                    `scripts/campaign.sh ae41b3d --lanes 1` (no --until) resumes the first of
-#                    them beside `... --lanes 1 --until TIME --fill` (session 35); on a fresh
+#                    left: results/main/progress.md and README's "The campaign". Left for "done
+#                    when": cheetah's tpil seed 2 and walker's tpil and dadac-as at seed 0
+#                    (session 36 ran the first two; tpil takes 280-300 minutes a cell at one
+#                    thread, more than a session, so --until skips it). Where a machine keeps
+#                    runs/, `scripts/campaign.sh ae41b3d --lanes 2` (no --until) resumes both
+#                    tpil cells, and the first lane to end one goes on to walker's dadac-as;
+#                    `... --lanes 1` beside `... --lanes 1 --until TIME --fill` (session 35)
+#                    splits the lanes between a long cell and the cells that fit. On a fresh
 #                    one `... --lanes 1 --threads 2 --until TIME --fill` estimates a cell at
 #                    1.4x its one-thread pace: walker's dadac-as at about 2.1 hours by
 #                    cheetah's pace (walker's disentangail took 97 minutes, cheetah's 62-88).
