@@ -24,7 +24,7 @@
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell (--threads), --lanes cells at once, niced so builds and tests keep the machine usable.
 # `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
-# thread over the 10k env steps session 30 measured: a tpil cell (280 minutes of wall clock at
+# thread (threaded_speedup below) over the 10k env steps session 30 measured: a tpil cell (280 minutes of wall clock at
 # one thread) then takes about 3.3 hours, still longer than a session.
 # `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
 # before TIME at the pace of its env and method's finished cells (`fits` below), so that a
@@ -331,8 +331,8 @@ pace_of() {
 # past its checkpoint ("env_steps" in status.json's "last_checkpoint") at the pace of its env
 # and method's finished cells, or of its method's on any env where its env has none (walker
 # after cheetah). Those ran at one thread beside another lane; a cell at --threads 2 or more
-# is taken to run 1.4x faster (session 30's one measure: tpil, one cell on both cores against
-# one thread beside another lane, over 10k env steps). With no finished cell to go by it runs.
+# is taken to run threaded_speedup times faster (session 30's one measure: tpil, one cell on both
+# cores against one thread beside another lane, over 10k env steps). With no finished cell to go by it runs.
 # A skipped cell gets a line in the log.
 fits() {
   [[ -z $until_s ]] && return 0
