@@ -5,11 +5,11 @@
 # cell of the one before (no idle core at a block's end), Table 1's seeds 1-2 come in the goal's
 # order, the main figure's block checkpoints every 10,000 env steps and the others every 2,000, each
 # cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
-# runs them once nothing else fits (and says so when another lane claimed one first), two
-# campaigns started at once take turns at the robustness evaluations, the builds'
-# lock is released before the cells run, and the pinned binary never writes the report (this tree
-# has no build/ here: the pin's older report would drop results/main's newer columns). Exit 0 when
-# all hold, 1 with the first failed check named.
+# runs them once nothing else fits (and says so when another lane claimed one first), two campaigns
+# started at once take turns at the robustness evaluations and restore the shipped runs once, one
+# copy at a time, the builds' lock is released before the cells run, and the pinned binary never
+# writes the report (this tree has no build/ here: the pin's older report would drop results/main's
+# newer columns). Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -171,6 +171,27 @@ wait $first_campaign || { cat log7a >&2; fail "the first of two campaigns at onc
 overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' robustness-events)
 [[ $(grep -c '^start' robustness-events) == 4 && -z $overlap ]] ||
   fail "two campaigns' robustness evaluations overlapped (line ${overlap:-none} of $(grep -c '^start' robustness-events) starts)"
+# Two campaigns started at once on a machine without the runs: the shipped runs are restored
+# once, one copy at a time (under the builds' lock). A stand-in `cp` makes each copy of a shipped
+# run take 0.3 s and logs it; two mi runs, outside the matrix's cells.
+mkdir -p shim
+printf '#!/usr/bin/env bash\nif [[ $1 == -r && $2 == results/runs/* ]]; then echo "start $$" >>%q; sleep 0.3; /bin/cp "$@"; rc=$?; echo "end $$" >>%q; exit $rc; fi\nexec /bin/cp "$@"\n' \
+  "$t/restore-events" "$t/restore-events" >shim/cp
+chmod +x shim/cp
+for v in d3a90e-45 d5a60e-20; do
+  mkdir -p results/runs/mi/cheetah/disentangail/$v/seed0
+  printf "$finished" >results/runs/mi/cheetah/disentangail/$v/seed0/status.json
+done
+PATH=$t/shim:$PATH SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log8a 2>&1 & first_campaign=$!
+PATH=$t/shim:$PATH SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log8b 2>&1 || { cat log8b >&2; fail "the second of two restoring campaigns exited non-zero"; }
+wait $first_campaign || { cat log8a >&2; fail "the first of two restoring campaigns exited non-zero"; }
+overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' restore-events)
+[[ $(grep -c '^start' restore-events) == 2 && -z $overlap ]] ||
+  fail "two campaigns restored at once or twice (line ${overlap:-none} of $(grep -c '^start' restore-events) copies)"
+for v in d3a90e-45 d5a60e-20; do
+  [[ -f runs/mi/cheetah/disentangail/$v/seed0/status.json && ! -e runs/mi/cheetah/disentangail/$v/seed0.tmp ]] ||
+    fail "the mi run from $v was not restored whole"
+done
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
 out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
