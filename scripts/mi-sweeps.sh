@@ -10,7 +10,10 @@ cd "$(dirname "$0")/.."
 bin=$1 steps=$2 out=$3
 [[ -x $bin ]] || { echo "mi-sweeps: '$bin' is not an executable" >&2; exit 2; }
 [[ $steps =~ ^[1-9][0-9]*$ ]] || { echo "mi-sweeps: MINE_STEPS must be a positive integer" >&2; exit 2; }
-mkdir -p "$out"
+mkdir -p "$out" runs
+# One set of sweeps at a time: two campaigns started at once would train the same DisentanGAIL
+# runs. The second waits, then skips the sweeps shipped meanwhile.
+exec 9>runs/.mi-sweeps.lock && flock 9
 export OMP_WAIT_POLICY=PASSIVE
 sweep() {  # ENV VARY
   [[ -f $out/mi-$1-$2.csv ]] && return 0

@@ -14,7 +14,10 @@ bin=$1 preset=$2 out=$3
 export OMP_WAIT_POLICY=PASSIVE
 tune=(tune --method sensor --env cheetah --view d1a120e-30 --params eps0,ensemble --steps 50000 --preset "$preset" --threads 1 --quiet)
 study=sensor-cheetah-d1a120e-30
-mkdir -p "$out"
+mkdir -p "$out" runs
+# One study at a time: two campaigns started at once would train the same trials in one directory.
+# The second waits, then finds each part shipped.
+exec 9>runs/.tune-study.lock && flock 9
 ship() { cp "$1" "$2.tmp" && mv "$2.tmp" "$2"; }  # SRC DEST
 
 if [[ -f $out/tune.csv && -f $out/best.txt ]]; then

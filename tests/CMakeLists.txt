@@ -35,6 +35,8 @@ endif()
 # The campaign script's restore and ship steps on a made-up tree (no binary, about 2 s).
 add_test(NAME CampaignScript.RestoresAndShipsFinishedCells COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign_script_test.sh)
 add_test(NAME TraceSummary.FindsNearLeaveAndFlipSteps COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/trace_summary_test.sh)
-# The tune study's parts and the whole campaign in lanes, each with a stand-in binary (about 1 s, and 1-3 min).
+# The tune study's parts, the mi sweeps and the whole campaign in lanes, each with a stand-in binary
+# (about 1 s, 2 s and 1-3 min).
 add_test(NAME TuneStudyScript.RunsEachPartOnceAndShipsIt COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tune_study_test.sh)
+add_test(NAME MiSweepsScript.RunsEachSweepOnceTwoAtATime COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mi_sweeps_test.sh)
 add_test(NAME CampaignScript.LanesRunEveryCellOnceWithoutIdling COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/campaign_lanes_test.sh)

@@ -2,7 +2,8 @@
 # scripts/tune-study.sh with a stand-in binary: what runs and what ships.
 #   - nothing shipped: the search runs (budget 8), then the two seed-1 checks, the best one with
 #     best.txt's --set lines; each result lands in OUT;
-#   - all shipped: nothing runs again and the shipped files stay as they were.
+#   - all shipped: nothing runs again and the shipped files stay as they were;
+#   - two studies started at once: each part runs once, one tune at a time.
 # Exit 0 when all hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -11,10 +12,11 @@ trap 'rm -rf "$t"' EXIT
 fail() { echo "tune_study_test: $*" >&2; exit 1; }
 mkdir -p "$t/scripts" && cp "$src/scripts/tune-study.sh" "$t/scripts/"
 # The stand-in tune: logs its arguments, writes RUNS/tune/<study>/tune.csv (and tune.png) naming
-# its seed, and ends with best.txt-like lines.
+# its seed, and ends with best.txt-like lines; it logs its start and end and takes 0.2 s.
 cat >"$t/fake" <<'FAKE'
 #!/usr/bin/env bash
 echo "$*" >>"$(dirname "$0")/calls"
+echo "start $$" >>"$(dirname "$0")/events"; sleep 0.2; echo "end $$" >>"$(dirname "$0")/events"
 runs=runs seed=0
 while (($#)); do case $1 in --runs) runs=$2; shift ;; --seed) seed=$2; shift ;; esac; shift; done
 d=$runs/tune/sensor-cheetah-d1a120e-30 && mkdir -p "$d"
@@ -38,4 +40,11 @@ cp out/tune.csv shipped.csv
 scripts/tune-study.sh "$t/fake" small out >log 2>&1 || { cat log >&2; fail "the second run exited non-zero"; }
 [[ ! -s calls ]] || fail "a shipped study ran again: $(cat calls)"
 cmp -s out/tune.csv shipped.csv || fail "the shipped tune.csv changed"
+# Two at once into a new OUT: the second waits for the first, then finds every part shipped.
+: >calls && : >events
+scripts/tune-study.sh "$t/fake" small out2 >log2a 2>&1 & first=$!
+scripts/tune-study.sh "$t/fake" small out2 >log2b 2>&1 || { cat log2b >&2; fail "the second of two studies at once exited non-zero"; }
+wait $first || { cat log2a >&2; fail "the first of two studies at once exited non-zero"; }
+overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' events)
+[[ $(wc -l <calls) -eq 3 && -z $overlap ]] || fail "two studies at once made $(wc -l <calls) tune calls, not 3 (overlap at line ${overlap:-none})"
 echo "tune_study_test: all checks hold"
