@@ -14,7 +14,7 @@
 #                                             start the next cell anyway (it goes on next
 #                                             session if the machine keeps runs/)
 #   scripts/session-lanes.sh --list           print what it would start
-# In flight (after session 36):
+# In flight (after session 37):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25, 27, 30, 32 and 33) the
@@ -23,11 +23,10 @@
 #                    and builds this tree for the reports. ae41b3d's training code is 45375a6's
 #                    but for agent.disc_input (off by default). What is finished and what is
 #                    left: results/main/progress.md and README's "The campaign". Left for "done
-#                    when": cheetah's tpil seed 2 and walker's tpil and dadac-as at seed 0
-#                    (session 36 ran the first two; tpil takes 280-300 minutes a cell at one
-#                    thread, more than a session, so --until skips it). Where a machine keeps
-#                    runs/, `scripts/campaign.sh ae41b3d --lanes 2` (no --until) resumes both
-#                    tpil cells, and the first lane to end one goes on to walker's dadac-as;
+#                    when": walker's tpil and dadac-as at seed 0 (both in flight at session
+#                    37's end; tpil takes 280-310 minutes a cell at one thread, more than a
+#                    session, so --until skips it). Where a machine keeps runs/,
+#                    `scripts/campaign.sh ae41b3d --lanes 2` (no --until) resumes both;
 #                    `... --lanes 1` beside `... --lanes 1 --until TIME --fill` (session 35)
 #                    splits the lanes between a long cell and the cells that fit. On a fresh
 #                    one `... --lanes 1 --threads 2 --until TIME --fill` estimates a cell at
