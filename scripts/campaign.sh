@@ -350,7 +350,25 @@ fits() {
   return 1
 }
 
-# One lane: walks the ordered list of blocks and runs their unfinished cells one at a time
+# COMMAND...: the plan lines a `matrix ... --plan` prints (no header), those of cells with a
+# checkpoint first, each group in the plan's order: a lane resumes work in flight before it starts
+# a block's fresh cells (session 37: the lanes' order started walker's dadac-as from scratch, and
+# the longer tpil, checkpointed at 60k, waited for it, until stopped by hand).
+resumed_first() {
+  local line dir later=()
+  while IFS= read -r line; do
+    dir=${line##*$'\t'}
+    if [[ -f $dir/status.json ]] && grep -q '"last_checkpoint"' "$dir/status.json"; then
+      printf '%s\n' "$line"
+    else
+      later+=("$line")
+    fi
+  done < <("$@" | tail -n +2)
+  ((${#later[@]} == 0)) || printf '%s\n' "${later[@]}"
+}
+
+# One lane: walks the ordered list of blocks and runs their unfinished cells one at a time (in a
+# block, those with a checkpoint first)
 # (`matrix ... --cell K`); a cell another lane holds is skipped (matrix's claim file: the cell
 # exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
 # other to finish a block's last cell (with one `matrix --jobs 2` per block, a 2-core-hour cell
@@ -380,7 +398,7 @@ lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
         fi
         ((rc == 0)) || echo "campaign: $dir failed (its status.json says why); going on" >&2
         { flock 9; ship; report_main; } 9>runs/main/.ship.lock
-      done < <("$bin" "${args[@]}" --plan | tail -n +2)
+      done < <(resumed_first "$bin" "${args[@]}" --plan)
     done
   done
 }

@@ -7,9 +7,10 @@
 # cell runs at --threads (1 unless told), --until skips the cells that cannot end in time and --fill
 # runs them once nothing else fits (and says so when another lane claimed one first), two campaigns
 # started at once take turns at the robustness evaluations and restore the shipped runs once, one
-# copy at a time, the builds' lock is released before the cells run, and the pinned binary never
-# writes the report (this tree has no build/ here: the pin's older report would drop results/main's
-# newer columns). Exit 0 when all hold, 1 with the first failed check named.
+# copy at a time, a block's checkpointed cells resume before its fresh ones, the builds' lock is
+# released before the cells run, and the pinned binary never writes the report (this tree has no
+# build/ here: the pin's older report would drop results/main's newer columns). Exit 0 when all
+# hold, 1 with the first failed check named.
 set -euo pipefail
 src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 t=$(mktemp -d)
@@ -192,6 +193,16 @@ for v in d3a90e-45 d5a60e-20; do
   [[ -f runs/mi/cheetah/disentangail/$v/seed0/status.json && ! -e runs/mi/cheetah/disentangail/$v/seed0.tmp ]] ||
     fail "the mi run from $v was not restored whole"
 done
+# In a block, a cell with a checkpoint resumes before the block's fresh cells (cheetah's tpil seed
+# 1 before its dadac-as seed 1, though the block lists dadac-as first).
+rm runs/main/cheetah/{dadac-as,tpil}/d5a60e-20/seed1/done
+printf '{\n  "env_steps": 150000,\n  "last_checkpoint": {\n    "env_steps": 150000\n  },\n  "state": "running"\n}\n' \
+  >runs/main/cheetah/tpil/d5a60e-20/seed1/status.json
+n=$(wc -l <events)
+SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log9 2>&1 || { cat log9 >&2; fail "the campaign with a checkpointed cell exited non-zero"; }
+order=$(tail -n +$((n + 1)) events | awk '/^start/ { sub("runs/main/cheetah/", "", $2); printf "%s ", $2 }')
+[[ $order == "tpil/d5a60e-20/seed1 dadac-as/d5a60e-20/seed1 " ]] ||
+  fail "the lane started '$order', not the checkpointed tpil seed 1 before the fresh dadac-as seed 1"
 set +e
 out=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --until "not a time" 2>err); rc=$?
 out2=$(SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --fill 2>err2); rc2=$?
