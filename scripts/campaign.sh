@@ -367,9 +367,8 @@ resumed_first() {
   ((${#later[@]} == 0)) || printf '%s\n' "${later[@]}"
 }
 
-# One lane: walks the ordered list of blocks and runs their unfinished cells one at a time (in a
-# block, those with a checkpoint first)
-# (`matrix ... --cell K`); a cell another lane holds is skipped (matrix's claim file: the cell
+# One lane: walks the ordered list of blocks and runs their unfinished cells one at a time
+# (`matrix ... --cell K`; in a block, those with a checkpoint first); a cell another lane holds is skipped (matrix's claim file: the cell
 # exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
 # other to finish a block's last cell (with one `matrix --jobs 2` per block, a 2-core-hour cell
 # at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
