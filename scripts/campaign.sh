@@ -24,8 +24,8 @@
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell (--threads), --lanes cells at once, niced so builds and tests keep the machine usable.
 # `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
-# thread (threaded_speedup below) over the 10k env steps session 30 measured: a tpil cell (280 minutes of wall clock at
-# one thread) then takes about 3.3 hours, still longer than a session.
+# thread (threaded_speedup below) over the 10k env steps session 30 measured: a tpil cell (280
+# minutes of wall clock at one thread) then takes about 3.3 hours, still longer than a session.
 # `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
 # before TIME at the pace of its env and method's finished cells (`fits` below), so that a
 # session whose machine ends at TIME runs the cells that fit rather than ones it would lose.
@@ -332,7 +332,8 @@ pace_of() {
 # and method's finished cells, or of its method's on any env where its env has none (walker
 # after cheetah). Those ran at one thread beside another lane; a cell at --threads 2 or more
 # is taken to run threaded_speedup times faster (session 30's one measure: tpil, one cell on both
-# cores against one thread beside another lane, over 10k env steps). With no finished cell to go by it runs.
+# cores against one thread beside another lane, over 10k env steps). With no finished cell to go
+# by it runs.
 # A skipped cell gets a line in the log.
 fits() {
   [[ -z $until_s ]] && return 0
@@ -368,12 +369,12 @@ resumed_first() {
 }
 
 # One lane: walks the ordered list of blocks and runs their unfinished cells one at a time
-# (`matrix ... --cell K`; in a block, those with a checkpoint first); a cell another lane holds is skipped (matrix's claim file: the cell
-# exits with 3), and one that finished meanwhile returns at once. So no lane waits for the
-# other to finish a block's last cell (with one `matrix --jobs 2` per block, a 2-core-hour cell
-# at a block's end left a core idle for up to 2 hours). After each cell: ship and report, one
-# lane at a time. With --fill, a second walk once the first found nothing more that fits: the
-# cells --until skipped, in order.
+# (`matrix ... --cell K`; in a block, those with a checkpoint first); a cell another lane holds
+# is skipped (matrix's claim file: the cell exits with 3), and one that finished meanwhile
+# returns at once. So no lane waits for the other to finish a block's last cell (with one
+# `matrix --jobs 2` per block, a 2-core-hour cell at a block's end left a core idle for up to 2
+# hours). After each cell: ship and report, one lane at a time. With --fill, a second walk once
+# the first found nothing more that fits: the cells --until skipped, in order.
 lane() {  # BLOCK...  (each ENVS|METHODS|VIEWS|SEEDS)
   local spec k env method state dir rc args walk
   for walk in fit fill; do

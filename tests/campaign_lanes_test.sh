@@ -11,11 +11,7 @@
 # released before the cells run, and the pinned binary never writes the report (this tree has no
 # build/ here: the pin's older report would drop results/main's newer columns). Exit 0 when all
 # hold, 1 with the first failed check named.
-set -euo pipefail
-src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-t=$(mktemp -d)
-trap 'rm -rf "$t"' EXIT
-fail() { echo "campaign_lanes_test: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/script_test_lib.sh"
 mkdir -p "$t/scripts" "$t/bin" "$t/results/tune" "$t/results/mi"
 cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$src/scripts/mi-sweeps.sh" "$src/scripts/tune-study.sh" "$t/scripts/"
 git -C "$t" init -q && git -C "$t" -c user.email=t@t -c user.name=t commit -q --allow-empty -m t
@@ -169,7 +165,7 @@ grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 357 min' log6 || fail "--unt
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log7a 2>&1 & first_campaign=$!
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log7b 2>&1 || { cat log7b >&2; fail "the second of two campaigns at once exited non-zero"; }
 wait $first_campaign || { cat log7a >&2; fail "the first of two campaigns at once exited non-zero"; }
-overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' robustness-events)
+overlap=$(first_overlap robustness-events)
 [[ $(grep -c '^start' robustness-events) == 4 && -z $overlap ]] ||
   fail "two campaigns' robustness evaluations overlapped (line ${overlap:-none} of $(grep -c '^start' robustness-events) starts)"
 # Two campaigns started at once on a machine without the runs: the shipped runs are restored
@@ -186,7 +182,7 @@ done
 PATH=$t/shim:$PATH SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log8a 2>&1 & first_campaign=$!
 PATH=$t/shim:$PATH SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log8b 2>&1 || { cat log8b >&2; fail "the second of two restoring campaigns exited non-zero"; }
 wait $first_campaign || { cat log8a >&2; fail "the first of two restoring campaigns exited non-zero"; }
-overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' restore-events)
+overlap=$(first_overlap restore-events)
 [[ $(grep -c '^start' restore-events) == 2 && -z $overlap ]] ||
   fail "two campaigns restored at once or twice (line ${overlap:-none} of $(grep -c '^start' restore-events) copies)"
 for v in d3a90e-45 d5a60e-20; do

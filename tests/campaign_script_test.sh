@@ -13,11 +13,7 @@
 #   - the progress table's totals; its tune rows, read from runs/tune, survive a new machine
 #     without it.
 # Exit 0 when all hold, 1 with the first failed check named.
-set -euo pipefail
-src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-t=$(mktemp -d)
-trap 'rm -rf "$t"' EXIT
-fail() { echo "campaign_script_test: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/script_test_lib.sh"
 
 mkdir -p "$t/scripts" "$t/build"
 cp "$src/scripts/campaign.sh" "$src/scripts/ship-runs.sh" "$src/scripts/ship-policy.sh" "$t/scripts/"

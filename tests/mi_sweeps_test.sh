@@ -3,11 +3,7 @@
 # once each, two at a time; a rerun skips the shipped ones; two started at once train each sweep
 # once (the second waits for the first); bad arguments exit 2 with one line. Exit 0 when all hold,
 # 1 with the first failed check named.
-set -euo pipefail
-src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-t=$(mktemp -d)
-trap 'rm -rf "$t"' EXIT
-fail() { echo "mi_sweeps_test: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/script_test_lib.sh"
 mkdir -p "$t/scripts" && cp "$src/scripts/mi-sweeps.sh" "$t/scripts/"
 # The stand-in mi: logs the start and end of its sweep, takes 0.2 s and writes OUT/mi-ENV-VARY.csv.
 cat >"$t/fake" <<'FAKE'

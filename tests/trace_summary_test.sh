@@ -1,11 +1,7 @@
 #!/usr/bin/env bash
 # scripts/trace-summary.py on a made-up two-episode trace: the near, leave and flip steps it
 # must find, an episode that never leaves, and bad input (exit 2, one line, nothing on stdout).
-set -euo pipefail
-src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-t=$(mktemp -d)
-trap 'rm -rf "$t"' EXIT
-fail() { echo "trace_summary_test: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/script_test_lib.sh"
 {
   echo "episode,t,reward,camera_d,camera_a,camera_e,view_error,proprio_0,proprio_1"
   # episode 0: near from step 2, flips at step 4, leaves at step 5; episode 1: near, never leaves

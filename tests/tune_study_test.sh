@@ -5,11 +5,7 @@
 #   - all shipped: nothing runs again and the shipped files stay as they were;
 #   - two studies started at once: each part runs once, one tune at a time.
 # Exit 0 when all hold, 1 with the first failed check named.
-set -euo pipefail
-src="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-t=$(mktemp -d)
-trap 'rm -rf "$t"' EXIT
-fail() { echo "tune_study_test: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/script_test_lib.sh"
 mkdir -p "$t/scripts" && cp "$src/scripts/tune-study.sh" "$t/scripts/"
 # The stand-in tune: logs its arguments, writes RUNS/tune/<study>/tune.csv (and tune.png) naming
 # its seed, and ends with best.txt-like lines; it logs its start and end and takes 0.2 s.
@@ -45,6 +41,6 @@ cmp -s out/tune.csv shipped.csv || fail "the shipped tune.csv changed"
 scripts/tune-study.sh "$t/fake" small out2 >log2a 2>&1 & first=$!
 scripts/tune-study.sh "$t/fake" small out2 >log2b 2>&1 || { cat log2b >&2; fail "the second of two studies at once exited non-zero"; }
 wait $first || { cat log2a >&2; fail "the first of two studies at once exited non-zero"; }
-overlap=$(awk '$1 == "start" && open { print NR } { open = $1 == "start" }' events)
+overlap=$(first_overlap events)
 [[ $(wc -l <calls) -eq 3 && -z $overlap ]] || fail "two studies at once made $(wc -l <calls) tune calls, not 3 (overlap at line ${overlap:-none})"
 echo "tune_study_test: all checks hold"
