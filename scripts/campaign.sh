@@ -23,9 +23,10 @@
 # Resumable: every cell goes on from its newest checkpoint and finished cells are skipped, so
 # any session restarts the campaign with the same command (run it under nohup). One thread per
 # cell (--threads), --lanes cells at once, niced so builds and tests keep the machine usable.
-# `--lanes 1 --threads 2` runs one cell at a time on both cores, about 1.4x faster than at one
-# thread (threaded_speedup below) over the 10k env steps session 30 measured: a tpil cell (280
-# minutes of wall clock at one thread) then takes about 3.3 hours, still longer than a session.
+# `--lanes 1 --threads 2` runs one cell at a time on both cores, 1.2-1.4x faster than at one
+# thread beside another lane (tpil 1.4x in session 30, dadac-as 1.22-1.26x in session 38, each
+# over about 10k env steps): a tpil cell (280-315 minutes of wall clock at one thread) then takes
+# 3.3-4.3 hours, still longer than a session.
 # `--until TIME` (anything `date -d` reads: 23:30, '2 hours') starts a cell only when it can end
 # before TIME at the pace of its env and method's finished cells (`fits` below), so that a
 # session whose machine ends at TIME runs the cells that fit rather than ones it would lose.
@@ -210,8 +211,10 @@ shift
 # (up to 1.9 and 0.65 GB), every 10,000 (about 5 minutes of such a cell): at 2,000, two dadac-as
 # cells ran 1.5-2x slower per step (results/README, session 29).
 lanes=2 threads=1 steps=300000 preset=small plan=0 checkpoint_every=2000 checkpoint_every_replay=10000 until_s= fill=0
-# How much faster a cell runs at --threads 2 than at one thread beside another lane (fits).
-threaded_speedup=1.4
+# How much faster a cell runs at --threads 2 than at one thread beside another lane (fits): the
+# lower of the two measures (tpil 1.4x, dadac-as 1.22-1.26x), so that --until rather skips a cell
+# that would have fitted than starts one that a session's end cuts off.
+threaded_speedup=1.25
 while (($#)); do
   case $1 in
     --lanes) lanes=${2:?}; shift 2 ;;
@@ -331,9 +334,9 @@ pace_of() {
 # past its checkpoint ("env_steps" in status.json's "last_checkpoint") at the pace of its env
 # and method's finished cells, or of its method's on any env where its env has none (walker
 # after cheetah). Those ran at one thread beside another lane; a cell at --threads 2 or more
-# is taken to run threaded_speedup times faster (session 30's one measure: tpil, one cell on both
-# cores against one thread beside another lane, over 10k env steps). With no finished cell to go
-# by it runs.
+# is taken to run threaded_speedup times faster (one cell on both cores against one thread
+# beside another lane: session 30's tpil, 1.4x, and session 38's dadac-as, 1.22-1.26x, over about
+# 10k env steps each). With no finished cell to go by it runs.
 # A skipped cell gets a line in the log.
 fits() {
   [[ -z $until_s ]] && return 0

@@ -14,7 +14,7 @@
 #                                             start the next cell anyway (it goes on next
 #                                             session if the machine keeps runs/)
 #   scripts/session-lanes.sh --list           print what it would start
-# In flight (after session 37):
+# In flight (after session 38):
 #   issue 18: the campaign (scripts/campaign.sh ae41b3d --lanes 2; cells niced 15 from here, 5
 #                    when campaign.sh is started directly). On a fresh machine (no runs/,
 #                    build/ or /work/bin/, as in sessions 17, 22, 25, 27, 30, 32 and 33) the
@@ -23,15 +23,16 @@
 #                    and builds this tree for the reports. ae41b3d's training code is 45375a6's
 #                    but for agent.disc_input (off by default). What is finished and what is
 #                    left: results/main/progress.md and README's "The campaign". Left for "done
-#                    when": walker's tpil and dadac-as at seed 0 (both in flight at session
-#                    37's end; tpil takes 280-310 minutes a cell at one thread, more than a
-#                    session, so --until skips it). Where a machine keeps runs/,
+#                    when": walker's dadac-as at seed 0 (checkpointed at 230k-280k at session
+#                    38's end; about an hour left), then walker's seeds 1-2 (vmail from Expert
+#                    at seed 1 in flight). Where a machine keeps runs/,
 #                    `scripts/campaign.sh ae41b3d --lanes 2` (no --until) resumes both;
 #                    `... --lanes 1` beside `... --lanes 1 --until TIME --fill` (session 35)
 #                    splits the lanes between a long cell and the cells that fit. On a fresh
 #                    one `... --lanes 1 --threads 2 --until TIME --fill` estimates a cell at
-#                    1.4x its one-thread pace: walker's dadac-as at about 2.1 hours by
-#                    cheetah's pace (walker's disentangail took 97 minutes, cheetah's 62-88).
+#                    1.25x its one-thread pace (the lower of session 30's 1.4x on tpil and
+#                    session 38's 1.22-1.26x on dadac-as): walker's dadac-as at about 2.4
+#                    hours by cheetah's pace.
 #                    Holding a cell's claim (flock -n runs/main/ENV/METHOD/VIEW/seedK.claim
 #                    sleep 30000 &, before starting the campaign) steers the lanes past it.
 # Finished and off the list (rerunning them re-evaluates only): issue 16's calibration lanes a,

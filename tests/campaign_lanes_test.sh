@@ -156,10 +156,10 @@ rm runs/main/walker/{tpil,dadac-as}/d5a60e-20/seed1/done
 FAKE_CLAIMED_LATE=runs/main/walker/dadac-as/d5a60e-20/seed1 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --until "60 min" --fill >log5 2>&1 || { cat log5 >&2; fail "the campaign with a late claim exited non-zero"; }
 grep -q 'walker/dadac-as/d5a60e-20/seed1 held by another lane: --fill did not start it' log5 || fail "--fill did not say that another lane held dadac-as seed 1"
 [[ -f runs/main/walker/tpil/d5a60e-20/seed1/done ]] || fail "--fill stopped at the cell another lane held"
-# At --threads 2 the pace is taken 1.4x faster: tpil's 500 minutes become about 357.
+# At --threads 2 the pace is taken 1.25x faster: tpil's 500 minutes become 400.
 rm runs/main/walker/tpil/d5a60e-20/seed1/done
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 --threads 2 --until "60 min" >log6 2>&1 || { cat log6 >&2; fail "the campaign at --threads 2 with --until exited non-zero"; }
-grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 357 min' log6 || fail "--until at --threads 2 did not take the pace 1.4x faster: $(grep 'tpil/d5a60e-20/seed1 skipped' log6 | head -1)"
+grep -q 'walker/tpil/d5a60e-20/seed1 skipped: about 400 min' log6 || fail "--until at --threads 2 did not take the pace 1.25x faster: $(grep 'tpil/d5a60e-20/seed1 skipped' log6 | head -1)"
 # Two campaigns started at once: their robustness evaluations take turns (the report's lock).
 : >robustness-events
 SENSORBENCH_BIN_DIR=$t/bin scripts/campaign.sh fake --lanes 1 >log7a 2>&1 & first_campaign=$!
