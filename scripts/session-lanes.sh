@@ -23,7 +23,7 @@
 #                    and builds this tree for the reports. ae41b3d's training code is 45375a6's
 #                    but for agent.disc_input (off by default). What is finished and what is
 #                    left: results/main/progress.md and README's "The campaign". Left for "done
-#                    when": walker's dadac-as at seed 0 (checkpointed at 230k-280k at session
+#                    when": walker's dadac-as at seed 0 (checkpointed at 240k-280k at session
 #                    38's end; about an hour left), then walker's seeds 1-2 (vmail from Expert
 #                    at seed 1 in flight). Where a machine keeps runs/,
 #                    `scripts/campaign.sh ae41b3d --lanes 2` (no --until) resumes both;
