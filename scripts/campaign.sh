@@ -330,6 +330,13 @@ pace_of() {
   done | sort -g | awk '{ v[NR] = $1 } END { if (NR) print NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
 }
 
+# DIR: the env steps of the cell's newest checkpoint ("env_steps" in status.json's
+# "last_checkpoint", the one key at four-space indent); 0 when it has none.
+checkpoint_steps() {
+  [[ -f $1/status.json ]] || { echo 0; return; }
+  awk '/^    "env_steps":/ { s = $2 + 0 } END { print s + 0 }' "$1/status.json"
+}
+
 # DIR ENV METHOD: whether the cell can end before --until (always, without it): its env steps
 # past its checkpoint ("env_steps" in status.json's "last_checkpoint") at the pace of its env
 # and method's finished cells, or of its method's on any env where its env has none (walker
@@ -340,13 +347,13 @@ pace_of() {
 # A skipped cell gets a line in the log.
 fits() {
   [[ -z $until_s ]] && return 0
-  local dir=$1 pace past=0 need left
+  local dir=$1 pace past need left
   pace=$(pace_of "$2" "$3")
   [[ -n $pace ]] || pace=$(pace_of '*' "$3")
   [[ -n $pace ]] || return 0
   local speedup=1 at="its finished cells' pace"
   ((threads > 1)) && speedup=$threaded_speedup at="${threaded_speedup}x $at at --threads $threads"
-  [[ -f $dir/status.json ]] && past=$(awk '/^    "env_steps":/ { s = $2 + 0 } END { print s + 0 }' "$dir/status.json")
+  past=$(checkpoint_steps "$dir")
   need=$(awk -v p="$pace" -v x="$speedup" -v n="$((steps - past))" 'BEGIN { printf "%d", p / x * (n > 0 ? n : 0) }')
   left=$((until_s - $(date +%s)))
   ((need <= left)) && return 0
@@ -362,7 +369,7 @@ resumed_first() {
   local line dir later=()
   while IFS= read -r line; do
     dir=${line##*$'\t'}
-    if [[ -f $dir/status.json ]] && grep -q '"last_checkpoint"' "$dir/status.json"; then
+    if (($(checkpoint_steps "$dir") > 0)); then
       printf '%s\n' "$line"
     else
       later+=("$line")
